@@ -44,7 +44,7 @@ use rand_chacha::ChaCha8Rng;
 use sim::manual::ManualSample;
 use sim::material::{Layer, MaterialState};
 use sim::professional::Step;
-use sim::tof::calibration_scenes::{SphereTarget, hand_eye_camera_poses, hand_eye_captures, matte_plane_captures};
+use sim::tof::calibration_scenes::{HandEyeViewPlan, SphereTarget, hand_eye_camera_poses, hand_eye_captures, matte_plane_captures};
 use sim::tof::{Acquisition, Rig, Scene, ThermalState};
 use sim::tool_path::TimedPose;
 
@@ -68,10 +68,14 @@ const DEPTH_DISTANCES_M: [f64; 7] = [0.26, 0.32, 0.38, 0.44, 0.50, 0.56, 0.62];
 /// depths across the image, between the distances).
 const DEPTH_TILTS_DEG: [f64; 2] = [0.0, 25.0];
 
-/// Distance of the cameras from the sphere target's plate centre in the hand–eye views, m.
-const HAND_EYE_STANDOFF_M: f64 = 0.5;
+/// Distances of the cameras from the sphere in the hand–eye views, metres: around the 0.4 m
+/// scan stand-off, within the depth compensation's range.
+const HAND_EYE_STANDOFF_M: [f64; 2] = [0.35, 0.55];
 /// Largest angle of a hand–eye view from the plate's normal.
-const HAND_EYE_MAX_TILT_DEG: f64 = 30.0;
+const HAND_EYE_MAX_TILT_DEG: f64 = 35.0;
+/// Largest angle of the sphere from a hand–eye view's optical axis: the sphere (5 to 7° in
+/// radius) stays inside the 51° vertical field of view and spreads over the image.
+const HAND_EYE_MAX_AIM_OFFSET_DEG: f64 = 15.0;
 /// Points within this distance of a fitted sphere's surface are its inliers, metres.
 const SPHERE_TOLERANCE_M: f64 = 2e-3;
 /// Fewest pixels of a sphere blob worth fitting.
@@ -227,11 +231,12 @@ pub struct HandEyeOutcome {
     pub report: HandEyeReport,
 }
 
-/// Hand–eye calibration of every rig camera, as in a real cell: a [`SphereTarget::standard`]
-/// (four matte spheres on a dark plate) lies at the panel centre; for each
-/// camera the robot visits `poses` flange poses that put that camera (by its drawing mount)
-/// [`HAND_EYE_STANDOFF_M`] from the plate centre, looking at it from up to
-/// [`HAND_EYE_MAX_TILT_DEG`] off the plate normal (poses the arm cannot reach are skipped).
+/// Hand–eye calibration of every rig camera, as in a real cell: a [`SphereTarget::on_post`]
+/// (one matte white sphere on a post over a black plate) stands at the panel centre; for
+/// each camera the robot visits `poses` flange poses that put that camera (by its drawing
+/// mount) [`HAND_EYE_STANDOFF_M`] from the sphere, up to [`HAND_EYE_MAX_TILT_DEG`] off the
+/// plate normal, with the sphere up to [`HAND_EYE_MAX_AIM_OFFSET_DEG`] off the optical axis
+/// (poses the arm cannot reach are skipped).
 /// The camera images the target from the TRUE flange pose and mount; the GFS gets the frames
 /// and the REPORTED flange pose, compensates the depth (when `compensations` has the camera's
 /// model), finds and fits the spheres ([`find_spheres`]), matches them across views
@@ -250,20 +255,20 @@ pub fn calibrate_hand_eye(
     // The target lies where the panel will be (on the empty mould, before production): in
     // reach, and in the working volume whose pose errors production will see.
     let centre = cell.base_from_panel.translation.vector;
-    let target = SphereTarget::standard(Isometry3::translation(centre.x, centre.y, centre.z))
+    let target = SphereTarget::on_post(Isometry3::translation(centre.x, centre.y, centre.z))
         .context("building the hand-eye sphere target")?;
+    let plan = HandEyeViewPlan {
+        count: poses,
+        standoff_m: HAND_EYE_STANDOFF_M,
+        max_tilt_rad: HAND_EYE_MAX_TILT_DEG.to_radians(),
+        max_aim_offset_rad: HAND_EYE_MAX_AIM_OFFSET_DEG.to_radians(),
+    };
     let mut out = Vec::with_capacity(cell.rig.cameras.len());
     for index in 0..cell.rig.cameras.len() {
         let name = cell.rig.cameras[index].name.clone();
         let nominal = cell.rig.cameras[index].tool0_from_camera_nominal;
-        let camera_poses = hand_eye_camera_poses(
-            &target,
-            HAND_EYE_STANDOFF_M,
-            poses,
-            HAND_EYE_MAX_TILT_DEG.to_radians(),
-            sim::rng::sub_seed(seed, &format!("hand-eye-poses-{name}")),
-        )
-        .context("planning the hand-eye views")?;
+        let camera_poses = hand_eye_camera_poses(&target, &plan, sim::rng::sub_seed(seed, &format!("hand-eye-poses-{name}")))
+            .context("planning the hand-eye views")?;
         // The robot moves; the controller reports where it thinks tool0 is.
         let mut flange = Vec::with_capacity(camera_poses.len());
         for world_from_camera in &camera_poses {
@@ -292,7 +297,7 @@ pub fn calibrate_hand_eye(
             }
             let cloud = OrganizedCloud::from_depth(&averaged.depth_m, &data.intrinsics).context("unprojecting a hand-eye capture")?;
             let reported = data.pose.base_from_tool0().context("the reported pose")?;
-            let spheres = find_spheres(&cloud, target.radius_m, sim::rng::sub_seed(seed, &format!("spheres-{name}-{k}")));
+            let spheres = find_spheres(&cloud, target.radius_m, target.centre_height_m, sim::rng::sub_seed(seed, &format!("spheres-{name}-{k}")));
             views.push((reported, spheres));
         }
         let centres_base: Vec<Vec<Point3<f64>>> = views
@@ -316,6 +321,9 @@ pub fn calibrate_hand_eye(
         let truth = rig_camera.tool0_from_camera_true;
         let (nominal_error_mm, nominal_error_deg) = mount_error(&nominal, &truth);
         let (estimated_error_mm, estimated_error_deg) = mount_error(&calibration.tool0_from_camera, &truth);
+        let camera = &rig_camera.camera;
+        let lens = lens_rotation(camera.reported_intrinsics(), camera.true_intrinsics(), HAND_EYE_MAX_AIM_OFFSET_DEG.to_radians());
+        let (lens_corrected_error_mm, lens_corrected_error_deg) = mount_error(&calibration.tool0_from_camera, &(truth * lens));
         let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
         let report = HandEyeReport {
             camera: name,
@@ -326,6 +334,9 @@ pub fn calibrate_hand_eye(
             nominal_error_deg,
             estimated_error_mm,
             estimated_error_deg,
+            lens_rotation_deg: lens.rotation.angle().to_degrees(),
+            lens_corrected_error_mm,
+            lens_corrected_error_deg,
             rms_residual_mm: calibration.rms_residual_m * 1e3,
             max_residual_mm: calibration.max_residual_m * 1e3,
             translation_sigma_mm: norm(&calibration.translation_sigma_m) * 1e3,
@@ -344,15 +355,40 @@ pub fn mount_error(estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f
     (d.translation.vector.norm() * 1e3, d.rotation.angle().to_degrees())
 }
 
-/// Finds the spheres of radius `radius_m` in an organized cloud (camera frame) of a sphere
-/// target on a plate: the plate is the dominant plane (RANSAC, 2 mm), points of the upper
-/// hemispheres (more than one radius above the plate, towards the camera: away from the
-/// plate's interreflections and the mixed pixels at the spheres' feet) form blobs
-/// (8-connected in the image), and each
-/// blob of at least [`SPHERE_MIN_PIXELS`] pixels is fitted with `gfs::sphere::fit_sphere`
-/// (known radius, [`SPHERE_TOLERANCE_M`]). A fit is kept when its centre lies one radius
-/// above the plate (the spheres rest on it) within a quarter radius. Seeded, so repeatable.
-pub fn find_spheres(cloud: &OrganizedCloud, radius_m: f64, seed: u64) -> Vec<SphereFit> {
+/// The rotation `R` that best maps the rays of the `reported` lens onto those of the `true`
+/// one over the central field (pixels within `half_field_rad` of the optical axis): a point
+/// the camera measures at `p` in the reported optical frame lies near `R · p` in the true
+/// one. To first order a principal-point error is such a rotation (0.3 px at 466 px focal
+/// length: 0.04°), and any mount fitted with the reported intrinsics absorbs it, so
+/// `true mount · R` is the mount that is right for the intrinsics the GFS has (Kabsch over
+/// a 21 x 21 grid of rays).
+pub fn lens_rotation(reported: &sim::tof::Intrinsics, true_lens: &sim::tof::Intrinsics, half_field_rad: f64) -> Isometry3<f64> {
+    let t = half_field_rad.tan();
+    let mut cross = nalgebra::Matrix3::zeros();
+    for i in 0..21 {
+        for j in 0..21 {
+            let (x, y) = (t * (i as f64 / 10.0 - 1.0), t * (j as f64 / 10.0 - 1.0));
+            // The pixel where the reported lens images the normalised point (x, y).
+            let Some([u, v]) = reported.project(&Vector3::new(x, y, 1.0)) else { continue };
+            cross += true_lens.ray_direction(u, v).normalize() * reported.ray_direction(u, v).normalize().transpose();
+        }
+    }
+    let svd = cross.svd(true, true);
+    let (u, v_t) = (svd.u.expect("u"), svd.v_t.expect("v_t"));
+    let d = (u * v_t).determinant().signum();
+    let rotation = u * nalgebra::Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t;
+    Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_matrix(&rotation))
+}
+
+/// Finds the spheres of radius `radius_m`, centred `centre_height_m` above a plate, in an
+/// organized cloud (camera frame) of a sphere target: the plate is the dominant plane
+/// (RANSAC, 2 mm), points of the upper hemispheres (higher above the plate than the
+/// centres, towards the camera: away from the plate's interreflections, the posts and the
+/// mixed pixels at the spheres' feet) form blobs (8-connected in the image), and each blob
+/// of at least [`SPHERE_MIN_PIXELS`] pixels is fitted with `gfs::sphere::fit_sphere`
+/// (known radius, [`SPHERE_TOLERANCE_M`]). A fit is kept when its centre lies at the
+/// expected height within a quarter radius. Seeded, so repeatable.
+pub fn find_spheres(cloud: &OrganizedCloud, radius_m: f64, centre_height_m: f64, seed: u64) -> Vec<SphereFit> {
     let valid: Vec<usize> = (0..cloud.points.len()).filter(|&i| cloud.is_valid(i)).collect();
     let point = |i: usize| cloud.points[i].cast::<f64>();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -361,7 +397,7 @@ pub fn find_spheres(cloud: &OrganizedCloud, radius_m: f64, seed: u64) -> Vec<Sph
     };
     let height = |p: &Point3<f64>| normal.dot(&p.coords) - offset;
     let candidate: Vec<bool> = (0..cloud.points.len())
-        .map(|i| cloud.is_valid(i) && { let h = height(&point(i)); h > radius_m && h < 2.5 * radius_m })
+        .map(|i| cloud.is_valid(i) && { let h = height(&point(i)); h > centre_height_m && h < centre_height_m + 1.5 * radius_m })
         .collect();
     let mut fits = Vec::new();
     for (k, blob) in blobs(&candidate, cloud.width, cloud.height).into_iter().enumerate() {
@@ -374,7 +410,7 @@ pub fn find_spheres(cloud: &OrganizedCloud, radius_m: f64, seed: u64) -> Vec<Sph
         else {
             continue;
         };
-        if (height(&fit.centre) - radius_m).abs() <= 0.25 * radius_m {
+        if (height(&fit.centre) - centre_height_m).abs() <= 0.25 * radius_m {
             fits.push(fit);
         }
     }
@@ -690,7 +726,7 @@ mod tests {
     #[test]
     fn finds_the_spheres_on_the_plate() {
         let cloud = synthetic_target(0.5, 0.04, &[(0.1, 0.06), (-0.1, 0.06), (-0.1, -0.06)]);
-        let mut fits = find_spheres(&cloud, 0.04, 3);
+        let mut fits = find_spheres(&cloud, 0.04, 0.04, 3);
         assert_eq!(fits.len(), 3, "{fits:?}");
         fits.sort_by(|a, b| a.centre.x.total_cmp(&b.centre.x).then(a.centre.y.total_cmp(&b.centre.y)));
         let expected = [(-0.1, -0.06), (-0.1, 0.06), (0.1, 0.06)];
@@ -699,7 +735,7 @@ mod tests {
             assert!(e < 1e-4, "centre {} off by {e} m", fit.centre);
         }
         // A bare plate has no sphere.
-        assert!(find_spheres(&synthetic_target(0.5, 0.04, &[]), 0.04, 3).is_empty());
+        assert!(find_spheres(&synthetic_target(0.5, 0.04, &[]), 0.04, 0.04, 3).is_empty());
     }
 
     #[test]

@@ -138,6 +138,15 @@ pub struct HandEyeReport {
     pub estimated_error_mm: f64,
     /// Estimated mount versus the true mount: rotation, degrees.
     pub estimated_error_deg: f64,
+    /// Rotation equivalent to the camera's factory intrinsics error (true versus reported
+    /// lens, best-fit over the central field): a fit with the reported intrinsics absorbs it
+    /// into the mount, so it is part of `estimated_error_deg`. Degrees.
+    pub lens_rotation_deg: f64,
+    /// Estimated mount versus the true mount turned by that rotation (the mount that is right
+    /// for the reported intrinsics): translation, mm.
+    pub lens_corrected_error_mm: f64,
+    /// The same, rotation, degrees.
+    pub lens_corrected_error_deg: f64,
     /// RMS residual of the sphere centres in the base frame, mm.
     pub rms_residual_mm: f64,
     /// Largest residual, mm.
@@ -452,10 +461,13 @@ impl Report {
         for h in &c.hand_eye {
             let _ = writeln!(
                 s,
-                "  hand-eye {}: mount error {:.2} mm / {:.3} deg (drawing: {:.2} mm / {:.3} deg), residual {:.2} mm RMS, {} sphere(s) from {} pose(s)",
+                "  hand-eye {}: mount error {:.2} mm / {:.3} deg ({:.2} mm / {:.3} deg after the lens's {:.3} deg; drawing: {:.2} mm / {:.3} deg), residual {:.2} mm RMS, {} sphere(s) from {} pose(s)",
                 h.camera,
                 h.estimated_error_mm,
                 h.estimated_error_deg,
+                h.lens_corrected_error_mm,
+                h.lens_corrected_error_deg,
+                h.lens_rotation_deg,
                 h.nominal_error_mm,
                 h.nominal_error_deg,
                 h.rms_residual_mm,

@@ -457,7 +457,7 @@ impl Default for CommissioningSpec {
             depth_compensation: false,
             hand_eye: false,
             compare_uncalibrated: false,
-            hand_eye_poses: 12,
+            hand_eye_poses: 24,
             calibration_frames: 10,
         }
     }

@@ -1,6 +1,6 @@
 //! `calibration.toml`, reduced (smaller panel, fewer hand–eye poses and frames): the
 //! commissioning calibrates every camera and every thickness check is scored with and
-//! without the calibration; issue 7's accuracy targets are in an ignored test (not met).
+//! without the calibration.
 
 use std::path::Path;
 
@@ -26,18 +26,20 @@ fn reduced() -> Scenario {
     };
     edit(&mut table, "mould", "size_m", toml::Value::Array(vec![0.3.into(), 0.24.into()]));
     edit(&mut table, "scan", "frames", 8.into());
-    edit(&mut table, "commissioning", "hand_eye_poses", 6.into());
+    edit(&mut table, "commissioning", "hand_eye_poses", 24.into());
     edit(&mut table, "commissioning", "calibration_frames", 4.into());
     edit(&mut table, "outputs", "maps", false.into());
     edit(&mut table, "outputs", "clouds", false.into());
     Scenario::from_table(&table, "reduced calibration.toml", dir).expect("reduced scenario")
 }
 
-/// What holds today: every camera gets a depth compensation that lowers its plane
-/// residual and a hand–eye estimate from its own sphere views, and every thickness check is
-/// also scored with the uncalibrated cameras.
+/// Every camera gets a depth compensation that lowers its plane residual and a hand–eye
+/// estimate from its own views of the sphere on its post; each estimate lies within three
+/// of its own standard errors of the true mount and within 1 mm / 0.1° (the full scenario,
+/// with 48 views, is held to issue 5's 0.5 mm / 0.05° in the README); and the calibrated
+/// thickness error is below the uncalibrated one in every check.
 #[test]
-fn calibration_runs_per_camera_and_every_check_is_compared() {
+fn calibration_recovers_the_mounts_and_lowers_the_thickness_error() {
     let scenario = reduced();
     let out = tempfile::tempdir().expect("temp dir");
     let report = run(&scenario, out.path(), &RunOptions::default()).expect("run");
@@ -49,35 +51,19 @@ fn calibration_runs_per_camera_and_every_check_is_compared() {
     }
     assert_eq!(c.hand_eye.len(), 4, "one hand-eye calibration per camera");
     for h in &c.hand_eye {
-        assert!(h.observations >= 16, "{}: {} sphere centres", h.camera, h.observations);
+        println!(
+            "{}: {:.2} mm / {:.3} deg from the true mount (sigma {:.2} mm / {:.3} deg), residual {:.2} mm RMS",
+            h.camera, h.estimated_error_mm, h.estimated_error_deg, h.translation_sigma_mm, h.rotation_sigma_deg, h.rms_residual_mm
+        );
+        assert!(h.observations >= 10, "{}: {} sphere centres from {} views", h.camera, h.observations, h.poses_reached);
         assert!(h.rms_residual_mm < 1.0, "{}: residual {:.2} mm RMS", h.camera, h.rms_residual_mm);
+        assert!(h.estimated_error_mm < (3.0 * h.translation_sigma_mm).max(ROBOT_ABSOLUTE_RMS_MM), "{}: {:.2} mm, sigma {:.2} mm", h.camera, h.estimated_error_mm, h.translation_sigma_mm);
+        assert!(h.estimated_error_deg < 3.0 * h.rotation_sigma_deg, "{}: {:.3} deg, sigma {:.3} deg", h.camera, h.estimated_error_deg, h.rotation_sigma_deg);
+        assert!(h.estimated_error_mm < 1.0 && h.estimated_error_deg < 0.1, "{}: {:.2} mm / {:.3} deg", h.camera, h.estimated_error_mm, h.estimated_error_deg);
     }
     let checks = &report.thickness["I"].checks;
     assert!(!checks.is_empty());
-    assert!(checks.iter().all(|c| c.error_uncalibrated.is_some()), "compare_uncalibrated runs the uncalibrated fusion");
-}
-
-/// Issue 7's targets: the calibrated thickness error below the uncalibrated one, and each
-/// estimated mount within a bound set by the robot's pose error. NOT MET yet (ignored): the
-/// fitted sphere centres are biased against the truth (about 1 mm along the line of sight
-/// and 1.5 to 2 mm outwards across the image), which the fit turns into mount errors of
-/// 2 to 3 mm and 0.3 deg, larger than the drawing's; see scenarios/README.md, Calibration.
-#[test]
-#[ignore = "issue 7 targets not met: sphere-centre bias, see scenarios/README.md (Calibration)"]
-fn calibration_lowers_the_thickness_error_and_recovers_the_mounts() {
-    let scenario = reduced();
-    let out = tempfile::tempdir().expect("temp dir");
-    let report = run(&scenario, out.path(), &RunOptions::default()).expect("run");
-    for h in &report.commissioning.hand_eye {
-        // Bound: three times the robot's RMS pose error in translation (the fit's share of it
-        // is pose-dependent and not averaged away over a handful of views); its angular
-        // counterpart over the views' lever arm (about 0.5 m) in rotation.
-        let bound_mm = 3.0 * ROBOT_ABSOLUTE_RMS_MM;
-        let bound_deg = (3.0 * ROBOT_ABSOLUTE_RMS_MM * 1e-3 / 0.5).to_degrees();
-        assert!(h.estimated_error_mm < bound_mm, "{}: {:.2} mm from the true mount (bound {bound_mm} mm)", h.camera, h.estimated_error_mm);
-        assert!(h.estimated_error_deg < bound_deg, "{}: {:.3} deg from the true mount (bound {bound_deg:.3} deg)", h.camera, h.estimated_error_deg);
-    }
-    for check in &report.thickness["I"].checks {
+    for check in checks {
         let u = check.error_uncalibrated.expect("compare_uncalibrated runs the uncalibrated fusion");
         assert!(
             check.error.rmse_mm < u.rmse_mm,

@@ -113,67 +113,116 @@ pub fn step_edge(
     Ok([far, near])
 }
 
-/// A hand–eye calibration target: matte spheres of known radius on a dark plate.
+/// A hand–eye calibration target: matte spheres of known radius above a dark plate, either
+/// resting on it or each on a slender square post.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SphereTarget {
     /// Sphere centres, world frame.
     pub centres_world_m: Vec<Point3<f64>>,
     /// Sphere radius, metres.
     pub radius_m: f64,
+    /// Height of the sphere centres above the plate, metres (`radius_m`: resting on it).
+    pub centre_height_m: f64,
+    /// Half width of the square post under each sphere, metres (`None`: no posts).
+    pub post_half_width_m: Option<f64>,
     /// Material of the spheres.
     pub sphere_material: Material,
     /// World from the plate frame (plate in its local xy plane, z towards the spheres).
     pub world_from_plate: Isometry3<f64>,
     /// Half extents of the plate, metres.
     pub plate_half_extents_m: [f64; 2],
-    /// Material of the plate.
+    /// Material of the plate and the posts.
     pub plate_material: Material,
 }
 
 impl SphereTarget {
-    /// The standard target: four spheres of 40 mm radius, matte white (0.8), resting on a
-    /// 0.4 x 0.3 m dark plate (0.2) at asymmetric positions (so that a fit cannot confuse
-    /// them): `(±0.10, 0.08)`, `(-0.10, -0.08)`, `(0.14, -0.08)` m in the plate frame.
-    pub fn standard(world_from_plate: Isometry3<f64>) -> Result<Self, TofError> {
+    /// Four spheres of 40 mm radius, matte white (0.8), resting on a 0.4 x 0.3 m dark plate
+    /// (0.2) at asymmetric positions (so that a fit cannot confuse them): `(±0.10, 0.08)`,
+    /// `(-0.10, -0.08)`, `(0.14, -0.08)` m in the plate frame. Compact, but the spheres light
+    /// each other and the plate lights them: the interreflections lengthen the range on the
+    /// sides facing a neighbour or the plate and move fitted centres by 1 to 2 mm (see
+    /// scenarios/README.md, Calibration), so hand–eye calibration uses [`Self::on_post`].
+    pub fn four_on_plate(world_from_plate: Isometry3<f64>) -> Result<Self, TofError> {
         let radius_m = 0.04;
-        let centres_world_m = [(0.10, 0.08), (-0.10, 0.08), (-0.10, -0.08), (0.14, -0.08)]
-            .iter()
-            .map(|&(x, y)| world_from_plate * Point3::new(x, y, radius_m))
-            .collect();
+        let centres = [(0.10, 0.08), (-0.10, 0.08), (-0.10, -0.08), (0.14, -0.08)];
+        Self::build(world_from_plate, radius_m, radius_m, None, &centres, [0.2, 0.15], 0.2)
+    }
+
+    /// One sphere of 40 mm radius, matte white (0.8), its centre 0.2 m above a 0.3 x 0.3 m
+    /// matte black plate (0.05, black paint; assumption) on a 10 mm square post of the same
+    /// black: the layout of single-sphere targets for 3D-scanner calibration, chosen here
+    /// because nothing bright is near the sphere to light it (measured on renders at 0.5 m:
+    /// centre bias 0.3 mm sideways and +0.3 mm along the line of sight, against 1.7 mm
+    /// and +0.9 mm for [`Self::four_on_plate`]). One centre per view, so the views must
+    /// place the sphere at varied image positions and distances ([`HandEyeViewPlan`]).
+    pub fn on_post(world_from_plate: Isometry3<f64>) -> Result<Self, TofError> {
+        Self::build(world_from_plate, 0.04, 0.2, Some(0.005), &[(0.0, 0.0)], [0.15, 0.15], 0.05)
+    }
+
+    fn build(
+        world_from_plate: Isometry3<f64>,
+        radius_m: f64,
+        centre_height_m: f64,
+        post_half_width_m: Option<f64>,
+        centres_xy_m: &[(f64, f64)],
+        plate_half_extents_m: [f64; 2],
+        plate_albedo: f32,
+    ) -> Result<Self, TofError> {
         Ok(Self {
-            centres_world_m,
+            centres_world_m: centres_xy_m.iter().map(|&(x, y)| world_from_plate * Point3::new(x, y, centre_height_m)).collect(),
             radius_m,
+            centre_height_m,
+            post_half_width_m,
             sphere_material: Material::matte(0.8)?,
             world_from_plate,
-            plate_half_extents_m: [0.2, 0.15],
-            plate_material: Material::matte(0.2)?,
+            plate_half_extents_m,
+            plate_material: Material::matte(plate_albedo)?,
         })
     }
 
-    /// The target as scene primitives (spheres first, then the plate).
+    /// The target as scene primitives (spheres first, then the posts and the plate).
     pub fn objects(&self) -> Vec<SceneObject> {
-        self.centres_world_m
-            .iter()
-            .map(|c| SceneObject {
-                shape: Shape::Sphere {
-                    centre_m: *c,
-                    radius_m: self.radius_m,
-                },
-                material: self.sphere_material,
+        let spheres = self.centres_world_m.iter().map(|c| SceneObject {
+            shape: Shape::Sphere {
+                centre_m: *c,
+                radius_m: self.radius_m,
+            },
+            material: self.sphere_material,
+        });
+        // A post runs from the plate up into the sphere (to its centre, hidden inside it).
+        let posts = self.post_half_width_m.into_iter().flat_map(|w| {
+            let plate_from_world = self.world_from_plate.inverse();
+            self.centres_world_m.iter().map(move |c| {
+                let local = plate_from_world * c;
+                let half_height = 0.5 * local.z;
+                SceneObject {
+                    shape: Shape::Cuboid {
+                        world_from_local: self.world_from_plate * Translation3::new(local.x, local.y, half_height),
+                        half_extents_m: Vector3::new(w, w, half_height),
+                    },
+                    material: self.plate_material,
+                }
             })
-            .chain(std::iter::once(SceneObject {
-                shape: Shape::Rectangle {
-                    world_from_local: self.world_from_plate,
-                    half_extents_m: self.plate_half_extents_m,
-                },
-                material: self.plate_material,
-            }))
-            .collect()
+        });
+        let plate = SceneObject {
+            shape: Shape::Rectangle {
+                world_from_local: self.world_from_plate,
+                half_extents_m: self.plate_half_extents_m,
+            },
+            material: self.plate_material,
+        };
+        spheres.chain(posts).chain(std::iter::once(plate)).collect()
     }
 
     /// Centre of the plate, world frame.
     pub fn centre_world_m(&self) -> Point3<f64> {
         Point3::from(self.world_from_plate.translation.vector)
+    }
+
+    /// Mean of the sphere centres, world frame: where hand–eye views aim.
+    pub fn spheres_centroid_world_m(&self) -> Point3<f64> {
+        let sum = self.centres_world_m.iter().fold(Vector3::zeros(), |s, c| s + c.coords);
+        Point3::from(sum / self.centres_world_m.len().max(1) as f64)
     }
 }
 
@@ -232,33 +281,54 @@ pub fn matte_plane_captures(
     Ok(captures)
 }
 
-/// Camera poses for a hand–eye calibration: `count` positions on a spherical cap of radius
-/// `standoff_m` around the target centre, up to `max_tilt_rad` from the target's normal,
-/// looking at the centre with a random roll of up to ±30°. Returns `world_from_camera`; a
-/// robot reaches them with `world_from_tool0 = world_from_camera · tool0_from_camera⁻¹`
-/// (nominal mount).
-pub fn hand_eye_camera_poses(
-    target: &SphereTarget,
-    standoff_m: f64,
-    count: usize,
-    max_tilt_rad: f64,
-    seed: u64,
-) -> Result<Vec<Isometry3<f64>>, TofError> {
-    check_positive("standoff_m", standoff_m)?;
-    check_in("max_tilt_deg", max_tilt_rad.to_degrees(), 0.0, 80.0)?;
+/// How the views of a hand–eye calibration are spread: distances, directions and where in
+/// the image the target lands. A rotation of the mount is only observable through targets
+/// seen at different image positions and distances, so a single sphere needs aim offsets
+/// and a range of stand-offs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandEyeViewPlan {
+    /// Number of views.
+    pub count: usize,
+    /// Range of the camera's distance from the aim point, metres (`[min, max]`).
+    pub standoff_m: [f64; 2],
+    /// Largest angle of a view direction from the plate's normal, radians.
+    pub max_tilt_rad: f64,
+    /// Largest angle between the optical axis and the direction to the aim point, radians
+    /// (0: the aim point is on the optical axis).
+    pub max_aim_offset_rad: f64,
+}
+
+/// Camera poses for a hand–eye calibration: `plan.count` positions around the target's
+/// sphere centroid, at a distance drawn uniformly from `plan.standoff_m` and up to
+/// `plan.max_tilt_rad` from the plate's normal, each looking past the centroid by up to
+/// `plan.max_aim_offset_rad` (in a random direction) with a random roll of up to ±30°.
+/// Returns `world_from_camera`; a robot reaches them with
+/// `world_from_tool0 = world_from_camera · tool0_from_camera⁻¹` (nominal mount).
+pub fn hand_eye_camera_poses(target: &SphereTarget, plan: &HandEyeViewPlan, seed: u64) -> Result<Vec<Isometry3<f64>>, TofError> {
+    let [near, far] = plan.standoff_m;
+    check_positive("standoff_m", near)?;
+    check_in("standoff_m (far)", far, near, f64::INFINITY)?;
+    check_in("max_tilt_deg", plan.max_tilt_rad.to_degrees(), 0.0, 80.0)?;
+    check_in("max_aim_offset_deg", plan.max_aim_offset_rad.to_degrees(), 0.0, 30.0)?;
     let mut rng = stream_rng(seed, "tof.calibration.hand_eye_poses", 0, 0);
-    let centre = target.centre_world_m();
+    let aim = target.spheres_centroid_world_m();
     let plate = target.world_from_plate.rotation;
-    (0..count)
+    (0..plan.count)
         .map(|_| {
-            let tilt = max_tilt_rad * rng.random::<f64>().sqrt();
+            let tilt = plan.max_tilt_rad * rng.random::<f64>().sqrt();
             let azimuth = std::f64::consts::TAU * rng.random::<f64>();
             let roll = (rng.random::<f64>() - 0.5) * 60f64.to_radians();
+            let standoff = near + (far - near) * rng.random::<f64>();
+            let offset = plan.max_aim_offset_rad * rng.random::<f64>().sqrt();
+            let offset_direction = std::f64::consts::TAU * rng.random::<f64>();
             let dir_local = Vector3::new(tilt.sin() * azimuth.cos(), tilt.sin() * azimuth.sin(), tilt.cos());
-            let eye = centre + plate * dir_local * standoff_m;
+            let eye = aim + plate * dir_local * standoff;
             let up_local = Vector3::new(-azimuth.sin(), azimuth.cos(), 0.0);
-            let pose = look_at(&eye, &centre, &(plate * up_local))?;
-            Ok(pose * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll))
+            let looking = look_at(&eye, &aim, &(plate * up_local))?;
+            // Turn the optical axis away from the aim point about an axis through the eye.
+            let axis = nalgebra::Unit::new_normalize(Vector3::new(offset_direction.cos(), offset_direction.sin(), 0.0));
+            let turn = UnitQuaternion::from_axis_angle(&axis, offset);
+            Ok(looking * turn * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll))
         })
         .collect()
 }
@@ -355,15 +425,28 @@ mod tests {
 
     #[test]
     fn hand_eye_poses_look_at_the_target_from_the_standoff() {
-        let target = SphereTarget::standard(Isometry3::translation(1.3, 0.0, 0.5)).expect("target");
-        let poses = hand_eye_camera_poses(&target, 0.6, 12, 35f64.to_radians(), 9).expect("poses");
+        let target = SphereTarget::on_post(Isometry3::translation(1.3, 0.0, 0.5)).expect("target");
+        let aim = target.spheres_centroid_world_m();
+        assert!((aim - Point3::new(1.3, 0.0, 0.7)).norm() < 1e-12, "the sphere sits 0.2 m above the plate");
+        let plan = HandEyeViewPlan { count: 12, standoff_m: [0.6, 0.6], max_tilt_rad: 35f64.to_radians(), max_aim_offset_rad: 0.0 };
+        let poses = hand_eye_camera_poses(&target, &plan, 9).expect("poses");
         assert_eq!(poses.len(), 12);
         for p in &poses {
             let eye = Point3::from(p.translation.vector);
-            let to_target = (target.centre_world_m() - eye).normalize();
-            assert!(((target.centre_world_m() - eye).norm() - 0.6).abs() < 1e-9);
-            assert!((p.rotation * Vector3::z() - to_target).norm() < 1e-9);
-            assert!(eye.z > 0.5 + 0.6 * 35f64.to_radians().cos() - 1e-9);
+            assert!(((aim - eye).norm() - 0.6).abs() < 1e-9);
+            assert!((p.rotation * Vector3::z() - (aim - eye).normalize()).norm() < 1e-9);
+            assert!(eye.z > 0.7 + 0.6 * 35f64.to_radians().cos() - 1e-9);
         }
+        // With aim offsets and a stand-off range, the sphere lands off the optical axis, at
+        // most the offset away, and the distances spread over the range.
+        let plan = HandEyeViewPlan { count: 40, standoff_m: [0.35, 0.55], max_tilt_rad: 35f64.to_radians(), max_aim_offset_rad: 15f64.to_radians() };
+        let poses = hand_eye_camera_poses(&target, &plan, 9).expect("poses");
+        let angles: Vec<f64> = poses.iter().map(|p| (p.inverse() * aim).coords.angle(&Vector3::z())).collect();
+        assert!(angles.iter().all(|a| *a <= 15f64.to_radians() + 1e-9));
+        assert!(angles.iter().any(|a| *a > 10f64.to_radians()), "some views put the sphere well off-centre");
+        let distances: Vec<f64> = poses.iter().map(|p| (p.inverse() * aim).coords.norm()).collect();
+        assert!(distances.iter().all(|d| (0.35 - 1e-9..=0.55 + 1e-9).contains(d)));
+        assert!(distances.iter().any(|d| *d < 0.4) && distances.iter().any(|d| *d > 0.5));
+        assert!(hand_eye_camera_poses(&target, &HandEyeViewPlan { standoff_m: [0.5, 0.4], ..plan }, 9).is_err());
     }
 }

@@ -249,7 +249,7 @@ pub enum ReliefSpec {
     },
 }
 
-/// `kind = "sphere_target"`: [`SphereTarget::standard`] with its plate facing the camera.
+/// `kind = "sphere_target"`: [`SphereTarget::four_on_plate`] with its plate facing the camera.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SphereTargetSpec {
@@ -561,7 +561,7 @@ impl SurfaceSpec {
                     Translation3::new(0.0, 0.0, d),
                     UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
                 );
-                (None, SphereTarget::standard(world_from_camera * camera_from_plate)?.objects())
+                (None, SphereTarget::four_on_plate(world_from_camera * camera_from_plate)?.objects())
             }
             Self::None => (None, Vec::new()),
         })

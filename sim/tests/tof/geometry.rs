@@ -4,7 +4,7 @@
 use crate::common::*;
 use nalgebra::{Isometry3, Vector3};
 use sim::surface::SurfaceGrid;
-use sim::tof::calibration_scenes::{hand_eye_captures, hand_eye_camera_poses, step_edge};
+use sim::tof::calibration_scenes::{HandEyeViewPlan, hand_eye_captures, hand_eye_camera_poses, step_edge};
 use sim::tof::{Camera, Material, MountError, OperatingMode, Rig, Scene, SphereTarget, ThermalState};
 
 /// Pixels whose frame-0 depth lies more than 20 mm from both levels of a step.
@@ -100,9 +100,10 @@ fn hand_eye_captures_see_the_spheres_from_the_true_mount() {
     cfg.multipath.enabled = false;
     let mount = Isometry3::translation(0.05, 0.0, 0.1);
     let rig = Rig::new(&[("cam0".into(), mount)], &cfg, &MountError::default(), 12).expect("rig");
-    let target = SphereTarget::standard(Isometry3::translation(1.3, 0.0, 0.5)).expect("target");
+    let target = SphereTarget::on_post(Isometry3::translation(1.3, 0.0, 0.5)).expect("target");
     let cam = &rig.cameras[0];
-    let tool0: Vec<Isometry3<f64>> = hand_eye_camera_poses(&target, 0.5, 3, 30f64.to_radians(), 13)
+    let plan = HandEyeViewPlan { count: 3, standoff_m: [0.4, 0.5], max_tilt_rad: 30f64.to_radians(), max_aim_offset_rad: 10f64.to_radians() };
+    let tool0: Vec<Isometry3<f64>> = hand_eye_camera_poses(&target, &plan, 13)
         .expect("poses")
         .iter()
         .map(|world_from_camera| world_from_camera * cam.tool0_from_camera_nominal.inverse())
