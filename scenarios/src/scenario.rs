@@ -749,6 +749,7 @@ mod tests {
         names.sort();
         let expected = [
             "calibration",
+            "calibration_wet_irregular",
             "classifier_transfer",
             "quickstart",
             "thickness_convergence_flat",
