@@ -219,11 +219,11 @@ pub(crate) fn sweep(
         let iy1 = fy1.floor().min((grid.ny - 1) as f64);
         let ix0 = fx0.ceil().max(0.0) as usize;
         let ix1 = fx1.floor().min((grid.nx - 1) as f64);
-        if iy1 < 0.0 || ix1 < 0.0 {
-            travel += seg3;
-            continue;
-        }
-        for iy in iy0..=(iy1 as usize) {
+        // A quad wholly off the grid (below its first row or column) visits nothing, but it
+        // is still a quad: the tool has left the material (a blade run off the edge carries
+        // its load with it), so the callback sees it with no visits.
+        let rows = if iy1 < 0.0 || ix1 < 0.0 { 0..0 } else { iy0..(iy1 as usize + 1) };
+        for iy in rows {
             let dy = grid.y_m(iy) - oa.y;
             for ix in ix0..=(ix1 as usize) {
                 let dx = grid.x_m(ix) - oa.x;

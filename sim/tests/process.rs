@@ -261,7 +261,9 @@ mod deposition {
 
 mod tools {
     use super::common::*;
+    use nalgebra::Point3;
     use sim::compaction::RollerConfig;
+    use sim::tool_path::line_pass;
     use sim::material::Layer;
     use sim::rng::component_rng;
     use sim::trowel::TrowelConfig;
@@ -376,6 +378,28 @@ mod tools {
         assert!(rq(&s) < 0.5 * rq0, "Rq {rq0} -> {}", rq(&s));
     }
 
+    /// A pass that runs off the part carries its load off the edge with it: no stop mark on
+    /// the last line of the part, at either end of the grid (the sweep once skipped quads
+    /// beyond the low-x edge, so passes leaving that way dropped their load on the edge).
+    #[test]
+    fn a_trowel_run_off_either_edge_leaves_no_stop_mark() {
+        let edge_mark = |towards_low_x: bool| {
+            let mut s = sprayed(0.3);
+            let z = s.grid().origin_m.z - CENTRE[2] + f64::from(at(&s, s.thickness_m(Layer::Gfrc), CENTRE[0], 0.0));
+            let zz = s.grid().origin_m.z + z;
+            let (inside, outside) = (CENTRE[0], if towards_low_x { CENTRE[0] - 0.2 } else { CENTRE[0] + 0.2 });
+            let t0 = s.now_s() + 60.0;
+            let pass = line_pass(Point3::new(inside, 0.0, zz), Point3::new(outside, 0.0, zz), 0.12, 0.01, t0).expect("pass");
+            s.trowel(&TrowelConfig::default(), &pass, &mut component_rng(1, "trowel")).expect("trowel");
+            let g = *s.grid();
+            let columns: Vec<usize> = if towards_low_x { (0..5).collect() } else { (g.nx - 5..g.nx).collect() };
+            let mark = &s.truth().mark_m;
+            (g.ny / 2 - 20..g.ny / 2 + 20).flat_map(|iy| columns.iter().map(move |&ix| mark[iy * g.nx + ix])).fold(0f32, f32::max)
+        };
+        let (low, high) = (edge_mark(true), edge_mark(false));
+        assert!(low < 0.2e-3 && high < 0.2e-3, "largest mark on the last 5 mm: {low} m (low-x edge), {high} m (high-x edge)");
+    }
+
     #[test]
     fn late_or_fast_trowelling_leaves_defects() {
         let run = |t_frac: f64, speed: f64| {
@@ -430,7 +454,9 @@ mod appearance {
 
 mod determinism {
     use super::common::*;
+    use nalgebra::Point3;
     use sim::compaction::RollerConfig;
+    use sim::tool_path::line_pass;
     use sim::deposition::NozzleConfig;
     use sim::grid::GridSpec;
     use sim::material::{Layer, MaterialConfig, MaterialState, TrueState};
