@@ -69,8 +69,10 @@ const DEPTH_DISTANCES_M: [f64; 7] = [0.26, 0.32, 0.38, 0.44, 0.50, 0.56, 0.62];
 const DEPTH_TILTS_DEG: [f64; 2] = [0.0, 25.0];
 
 /// Distances of the cameras from the sphere in the hand–eye views, metres: around the 0.4 m
-/// scan stand-off, within the depth compensation's range.
-const HAND_EYE_STANDOFF_M: [f64; 2] = [0.35, 0.55];
+/// scan stand-off, within the depth compensation's range (0.26–0.62 m), and wide, because
+/// spheres at different depths separate a rotation of the mount from a sideways shift (with
+/// 0.35–0.55 m the rotation errors were up to 0.068° instead of 0.041°, lens-corrected).
+const HAND_EYE_STANDOFF_M: [f64; 2] = [0.30, 0.62];
 /// Largest angle of a hand–eye view from the plate's normal.
 const HAND_EYE_MAX_TILT_DEG: f64 = 35.0;
 /// Largest angle of the sphere from a hand–eye view's optical axis: the sphere (5 to 7° in
