@@ -454,9 +454,7 @@ mod appearance {
 
 mod determinism {
     use super::common::*;
-    use nalgebra::Point3;
     use sim::compaction::RollerConfig;
-    use sim::tool_path::line_pass;
     use sim::deposition::NozzleConfig;
     use sim::grid::GridSpec;
     use sim::material::{Layer, MaterialConfig, MaterialState, TrueState};
