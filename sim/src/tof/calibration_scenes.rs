@@ -1,12 +1,14 @@
 //! Lab scenes and the calibration captures a GFS needs, as a real lab would make them:
 //!
 //! * targets placed relative to a camera ([`plane_facing`], [`concave_corner`],
-//!   [`step_edge`]) and a [`SphereTarget`] with known geometry;
+//!   [`step_edge`]) and a [`SphereTarget`] with known geometry (one sphere on a post, or four
+//!   on a plate);
 //! * [`matte_plane_captures`]: a matte plane at a range of distances, tilts and reflectances
 //!   (for depth-error compensation and intensity-to-reflectance calibration), with the true
 //!   plane in the camera frame;
-//! * [`hand_eye_camera_poses`] and [`hand_eye_captures`]: the sphere target seen from many
-//!   flange poses (for hand–eye calibration: the sphere centres can be fitted per view).
+//! * [`hand_eye_camera_poses`] (spread by a [`HandEyeViewPlan`]) and [`hand_eye_captures`]:
+//!   the sphere target seen from many flange poses (for hand–eye calibration: the sphere
+//!   centres can be fitted per view).
 
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::RngExt;
@@ -212,11 +214,6 @@ impl SphereTarget {
             material: self.plate_material,
         };
         spheres.chain(posts).chain(std::iter::once(plate)).collect()
-    }
-
-    /// Centre of the plate, world frame.
-    pub fn centre_world_m(&self) -> Point3<f64> {
-        Point3::from(self.world_from_plate.translation.vector)
     }
 
     /// Mean of the sphere centres, world frame: where hand–eye views aim.

@@ -34,7 +34,7 @@ pub mod scene_file;
 pub mod systematic;
 
 pub use acquisition::{Acquisition, CameraMeta, Frame, GroundTruth, PoseMeta};
-pub use calibration_scenes::{HandEyeCapture, PlaneCapture, SphereTarget};
+pub use calibration_scenes::{HandEyeCapture, HandEyeViewPlan, PlaneCapture, SphereTarget};
 pub use camera::{
     BrownConrady, Camera, CameraConfig, DriverSettings, Exposure, Intrinsics, LensError, OperatingMode,
 };
