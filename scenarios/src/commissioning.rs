@@ -773,6 +773,19 @@ mod tests {
     }
 
     #[test]
+    fn a_principal_point_error_is_a_rotation_about_the_other_axis() {
+        let reported = sim::tof::Intrinsics::helios2();
+        assert!(lens_rotation(&reported, &reported, 0.26).rotation.angle() < 1e-12, "an exact lens turns nothing");
+        let mut shifted = reported.clone();
+        shifted.cx += 0.3;
+        let r = lens_rotation(&reported, &shifted, 0.26).rotation;
+        let expected = (0.3 / reported.fx).atan();
+        assert!((r.angle() - expected).abs() < 0.02 * expected, "{} rad against {expected} rad", r.angle());
+        let axis = r.axis().expect("a rotation");
+        assert!(axis.y.abs() > 0.999, "a shift along x turns about y: {axis:?}");
+    }
+
+    #[test]
     fn rail_planes_and_mount_errors_convert() {
         let tilt: f64 = 0.3;
         let towards = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -tilt) * -Vector3::z();
