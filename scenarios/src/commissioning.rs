@@ -776,7 +776,7 @@ mod tests {
     fn a_principal_point_error_is_a_rotation_about_the_other_axis() {
         let reported = sim::tof::Intrinsics::helios2();
         assert!(lens_rotation(&reported, &reported, 0.26).rotation.angle() < 1e-12, "an exact lens turns nothing");
-        let mut shifted = reported.clone();
+        let mut shifted = reported;
         shifted.cx += 0.3;
         let r = lens_rotation(&reported, &shifted, 0.26).rotation;
         let expected = (0.3 / reported.fx).atan();
