@@ -1,6 +1,10 @@
 //! Benchmarks of the process model on 1 m^2 at 1 mm (the targets: under 100 ms each
 //! for one spray pass, one compaction and one trowelling of 1 m^2).
 
+/// The allocator of the `spraycell` binary, so that the figures are its own.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};

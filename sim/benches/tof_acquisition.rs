@@ -6,6 +6,10 @@
 //! * `heightfield_raycast/*`: 100 000 camera rays against the same grid, this crate's tiled
 //!   DDA against parry3d-f64's `HeightField` (the alternative the issue asked to measure).
 
+/// The allocator of the `spraycell` binary, so that the figures are its own.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Point3, Vector3};
 use sim::surface::SurfaceGrid;

@@ -569,6 +569,7 @@ impl MaterialState {
             .zip(t.clump_m.par_chunks_mut(nx))
             .enumerate()
             .for_each(|(iy, ((((((((((th, tm), tex), comp), fib), voi), mark), torn), fin), wet), clump))| {
+                let mut texture = fbm.row(grid.y_m(iy));
                 for ix in 0..nx {
                     let i = iy * nx + ix;
                     let d = fresh[i];
@@ -583,7 +584,7 @@ impl MaterialState {
                     th[ix] += d;
                     let m = 1.0 - (-d / depth).exp();
                     let s = if k == 1.0 { standoff / nominal } else { (standoff / nominal).powf(k) };
-                    let new_tex = mat.spray_rq_m as f32 * s * fbm.at(grid.x_m(ix), grid.y_m(iy));
+                    let new_tex = mat.spray_rq_m as f32 * s * texture.at(grid.x_m(ix));
                     tex[ix] += m * (new_tex - tex[ix]);
                     comp[ix] += m * ((mat.sprayed_compaction as f32 / s).min(1.0) - comp[ix]);
                     voi[ix] += m * ((mat.sprayed_voids as f32 * s).min(1.0) - voi[ix]);

@@ -28,6 +28,7 @@ impl ErfTable {
         Self { values }
     }
 
+    #[inline]
     pub(crate) fn at(&self, x: f32) -> f32 {
         let f = ((x + Self::HALF_RANGE) * (Self::STEPS as f32 / (2.0 * Self::HALF_RANGE))).clamp(0.0, Self::STEPS as f32 - 1e-3);
         let k = f as usize;

@@ -56,6 +56,79 @@ impl Fbm {
     }
 }
 
+/// [`Fbm::at`] along one row of constant y: the hashed lattice values that neighbouring
+/// points share (a texture lattice cell spans several grid cells) are computed once. Gives
+/// the same values as [`Fbm::at`], bit for bit.
+pub(crate) struct FbmRow {
+    octaves: Vec<RowOctave>,
+    norm: f32,
+}
+
+/// One octave of an [`FbmRow`]: its lattice row, y weight and the corners of the lattice
+/// cell last used.
+struct RowOctave {
+    seed: u64,
+    freq: f64,
+    j: i64,
+    v: f32,
+    i: Option<i64>,
+    corners: [f32; 4],
+}
+
+impl Fbm {
+    /// The field along the row `y = y_m`, for evaluation at increasing or repeated x.
+    pub(crate) fn row(&self, y_m: f64) -> FbmRow {
+        let mut freq = self.inv_scale;
+        let octaves = (0..self.octaves)
+            .map(|o| {
+                let y = y_m * freq;
+                let fy = floor(y);
+                let octave = RowOctave {
+                    seed: mix64(self.seed.wrapping_add(u64::from(o))),
+                    freq,
+                    j: fy as i64,
+                    v: fade(y - fy) as f32,
+                    i: None,
+                    corners: [0.0; 4],
+                };
+                freq *= 2.0;
+                octave
+            })
+            .collect();
+        FbmRow { octaves, norm: self.norm }
+    }
+}
+
+impl FbmRow {
+    /// The field at `(x_m, y)`.
+    #[inline]
+    pub(crate) fn at(&mut self, x_m: f64) -> f32 {
+        let mut sum = 0.0f32;
+        let mut amp = 1.0f32;
+        for o in &mut self.octaves {
+            let x = x_m * o.freq;
+            let fx = floor(x);
+            let i = fx as i64;
+            if o.i != Some(i) {
+                o.i = Some(i);
+                o.corners = [
+                    hash_unit(o.seed, i, o.j),
+                    hash_unit(o.seed, i + 1, o.j),
+                    hash_unit(o.seed, i, o.j + 1),
+                    hash_unit(o.seed, i + 1, o.j + 1),
+                ];
+            }
+            let [v00, v10, v01, v11] = o.corners;
+            let u = fade(x - fx) as f32;
+            let a = v00 + (v10 - v00) * u;
+            let b = v01 + (v11 - v01) * u;
+            sum += amp * (a + (b - a) * o.v);
+            amp *= 0.5;
+        }
+        sum * self.norm
+    }
+}
+
 fn value_noise(seed: u64, x: f64, y: f64) -> f32 {
     let (fx, fy) = (floor(x), floor(y));
     let (i, j) = (fx as i64, fy as i64);
@@ -72,6 +145,19 @@ fn value_noise(seed: u64, x: f64, y: f64) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_row_gives_the_field_bit_for_bit() {
+        let f = Fbm::new(17, 4e-3, 2);
+        for iy in [-3i32, 0, 5, 123] {
+            let y = f64::from(iy) * 1e-3 - 0.3;
+            let mut row = f.row(y);
+            for ix in -50..200 {
+                let x = 1.1 + f64::from(ix) * 1e-3;
+                assert_eq!(row.at(x).to_bits(), f.at(x, y).to_bits(), "at ({x}, {y})");
+            }
+        }
+    }
 
     fn stats(f: &Fbm, step: f64) -> (f64, f64) {
         let n = 300;
