@@ -71,7 +71,7 @@ const DEPTH_TILTS_DEG: [f64; 2] = [0.0, 25.0];
 /// Distances of the cameras from the sphere in the hand–eye views, metres: around the 0.4 m
 /// scan stand-off, within the depth compensation's range (0.26–0.62 m), and wide, because
 /// spheres at different depths separate a rotation of the mount from a sideways shift (with
-/// 0.35–0.55 m the rotation errors were up to 0.068° instead of 0.041°, lens-corrected).
+/// 0.35–0.55 m the lens-corrected rotation errors were up to 0.061° instead of 0.041°).
 const HAND_EYE_STANDOFF_M: [f64; 2] = [0.30, 0.62];
 /// Largest angle of a hand–eye view from the plate's normal.
 const HAND_EYE_MAX_TILT_DEG: f64 = 35.0;
@@ -336,7 +336,7 @@ pub fn calibrate_hand_eye(
             nominal_error_deg,
             estimated_error_mm,
             estimated_error_deg,
-            lens_rotation_deg: lens.rotation.angle().to_degrees(),
+            lens_rotation_deg: lens.angle().to_degrees(),
             lens_corrected_error_mm,
             lens_corrected_error_deg,
             rms_residual_mm: calibration.rms_residual_m * 1e3,
@@ -364,7 +364,7 @@ pub fn mount_error(estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f
 /// length: 0.04°), and any mount fitted with the reported intrinsics absorbs it, so
 /// `true mount · R` is the mount that is right for the intrinsics the GFS has (Kabsch over
 /// a 21 x 21 grid of rays).
-pub fn lens_rotation(reported: &sim::tof::Intrinsics, true_lens: &sim::tof::Intrinsics, half_field_rad: f64) -> Isometry3<f64> {
+pub fn lens_rotation(reported: &sim::tof::Intrinsics, true_lens: &sim::tof::Intrinsics, half_field_rad: f64) -> UnitQuaternion<f64> {
     let t = half_field_rad.tan();
     let mut cross = nalgebra::Matrix3::zeros();
     for i in 0..21 {
@@ -379,7 +379,7 @@ pub fn lens_rotation(reported: &sim::tof::Intrinsics, true_lens: &sim::tof::Intr
     let (u, v_t) = (svd.u.expect("u"), svd.v_t.expect("v_t"));
     let d = (u * v_t).determinant().signum();
     let rotation = u * nalgebra::Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t;
-    Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_matrix(&rotation))
+    UnitQuaternion::from_matrix(&rotation)
 }
 
 /// Finds the spheres of radius `radius_m`, centred `centre_height_m` above a plate, in an
@@ -775,10 +775,10 @@ mod tests {
     #[test]
     fn a_principal_point_error_is_a_rotation_about_the_other_axis() {
         let reported = sim::tof::Intrinsics::helios2();
-        assert!(lens_rotation(&reported, &reported, 0.26).rotation.angle() < 1e-12, "an exact lens turns nothing");
+        assert!(lens_rotation(&reported, &reported, 0.26).angle() < 1e-12, "an exact lens turns nothing");
         let mut shifted = reported;
         shifted.cx += 0.3;
-        let r = lens_rotation(&reported, &shifted, 0.26).rotation;
+        let r = lens_rotation(&reported, &shifted, 0.26);
         let expected = (0.3 / reported.fx).atan();
         assert!((r.angle() - expected).abs() < 0.02 * expected, "{} rad against {expected} rad", r.angle());
         let axis = r.axis().expect("a rotation");

@@ -111,18 +111,9 @@ impl FbmRow {
             let i = fx as i64;
             if o.i != Some(i) {
                 o.i = Some(i);
-                o.corners = [
-                    hash_unit(o.seed, i, o.j),
-                    hash_unit(o.seed, i + 1, o.j),
-                    hash_unit(o.seed, i, o.j + 1),
-                    hash_unit(o.seed, i + 1, o.j + 1),
-                ];
+                o.corners = lattice_corners(o.seed, i, o.j);
             }
-            let [v00, v10, v01, v11] = o.corners;
-            let u = fade(x - fx) as f32;
-            let a = v00 + (v10 - v00) * u;
-            let b = v01 + (v11 - v01) * u;
-            sum += amp * (a + (b - a) * o.v);
+            sum += amp * bilinear(o.corners, fade(x - fx) as f32, o.v);
             amp *= 0.5;
         }
         sum * self.norm
@@ -132,11 +123,17 @@ impl FbmRow {
 fn value_noise(seed: u64, x: f64, y: f64) -> f32 {
     let (fx, fy) = (floor(x), floor(y));
     let (i, j) = (fx as i64, fy as i64);
-    let (u, v) = (fade(x - fx) as f32, fade(y - fy) as f32);
-    let v00 = hash_unit(seed, i, j);
-    let v10 = hash_unit(seed, i + 1, j);
-    let v01 = hash_unit(seed, i, j + 1);
-    let v11 = hash_unit(seed, i + 1, j + 1);
+    bilinear(lattice_corners(seed, i, j), fade(x - fx) as f32, fade(y - fy) as f32)
+}
+
+/// The lattice values at the corners of cell `(i, j)`: `[v00, v10, v01, v11]`.
+fn lattice_corners(seed: u64, i: i64, j: i64) -> [f32; 4] {
+    [hash_unit(seed, i, j), hash_unit(seed, i + 1, j), hash_unit(seed, i, j + 1), hash_unit(seed, i + 1, j + 1)]
+}
+
+/// Bilinear interpolation of `[v00, v10, v01, v11]` at the (faded) cell coordinates `(u, v)`.
+#[inline]
+fn bilinear([v00, v10, v01, v11]: [f32; 4], u: f32, v: f32) -> f32 {
     let a = v00 + (v10 - v00) * u;
     let b = v01 + (v11 - v01) * u;
     a + (b - a) * v

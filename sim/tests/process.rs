@@ -33,15 +33,13 @@ mod common {
 
     /// A straight pass along x at height `z` above the datum, over the grid centre.
     pub fn x_pass(state: &MaterialState, half_length_m: f64, y_m: f64, z_above_m: f64, speed: f64, t0: f64) -> Vec<TimedPose> {
+        pass_along_x(state, [CENTRE[0] - half_length_m, CENTRE[0] + half_length_m], y_m, z_above_m, speed, t0)
+    }
+
+    /// A straight pass from `x_m[0]` to `x_m[1]` at height `z` above the datum.
+    pub fn pass_along_x(state: &MaterialState, x_m: [f64; 2], y_m: f64, z_above_m: f64, speed: f64, t0: f64) -> Vec<TimedPose> {
         let z = state.grid().origin_m.z + z_above_m;
-        line_pass(
-            Point3::new(CENTRE[0] - half_length_m, y_m, z),
-            Point3::new(CENTRE[0] + half_length_m, y_m, z),
-            speed,
-            0.01,
-            t0,
-        )
-        .expect("pass")
+        line_pass(Point3::new(x_m[0], y_m, z), Point3::new(x_m[1], y_m, z), speed, 0.01, t0).expect("pass")
     }
 
     /// A serpentine raster over the centre `half_m` square at TCP height `z_above_m`.
@@ -261,9 +259,7 @@ mod deposition {
 
 mod tools {
     use super::common::*;
-    use nalgebra::Point3;
     use sim::compaction::RollerConfig;
-    use sim::tool_path::line_pass;
     use sim::material::Layer;
     use sim::rng::component_rng;
     use sim::trowel::TrowelConfig;
@@ -386,10 +382,8 @@ mod tools {
         let edge_mark = |towards_low_x: bool| {
             let mut s = sprayed(0.3);
             let z = s.grid().origin_m.z - CENTRE[2] + f64::from(at(&s, s.thickness_m(Layer::Gfrc), CENTRE[0], 0.0));
-            let zz = s.grid().origin_m.z + z;
-            let (inside, outside) = (CENTRE[0], if towards_low_x { CENTRE[0] - 0.2 } else { CENTRE[0] + 0.2 });
-            let t0 = s.now_s() + 60.0;
-            let pass = line_pass(Point3::new(inside, 0.0, zz), Point3::new(outside, 0.0, zz), 0.12, 0.01, t0).expect("pass");
+            let outside = if towards_low_x { CENTRE[0] - 0.2 } else { CENTRE[0] + 0.2 };
+            let pass = pass_along_x(&s, [CENTRE[0], outside], 0.0, z, 0.12, s.now_s() + 60.0);
             s.trowel(&TrowelConfig::default(), &pass, &mut component_rng(1, "trowel")).expect("trowel");
             let g = *s.grid();
             let columns: Vec<usize> = if towards_low_x { (0..5).collect() } else { (g.nx - 5..g.nx).collect() };
