@@ -8,7 +8,9 @@ use scenarios::validation::{reference_data, twin};
 /// Rows whose criterion the model does not meet today (see scenarios/README.md, "The twin
 /// against real captures"). The test checks that they still fail, so that a fix of the
 /// model has to move them here and in the README to the rows that pass.
-const KNOWN_GAPS: [&str; 1] = ["Azure checkerboard: noise proxy dark / bright"];
+/// None at present: the noise ratio met its criterion once the scene's board had the
+/// capture's tilt.
+const KNOWN_GAPS: [&str; 0] = [];
 
 #[test]
 fn twin_against_real_captures() {
@@ -25,6 +27,11 @@ fn twin_against_real_captures() {
     assert!((0.70..0.80).contains(&offset_mm), "real dark - bright {offset_mm} mm");
     let noise_ratio = c.azure_real.noise_ratio();
     assert!((2.6..3.1).contains(&noise_ratio), "real noise ratio {noise_ratio}");
+    let real_gradient_mm = c.azure_real.depth_gradient_m_per_px.1 * 1e3;
+    assert!((0.15..0.18).contains(&real_gradient_mm), "real board's depth gradient {real_gradient_mm} mm/px");
+    // The scene reproduces the capture's tilt (its input), within 10 %.
+    let sim_gradient_mm = c.azure_simulated.depth_gradient_m_per_px.1 * 1e3;
+    assert!((sim_gradient_mm / real_gradient_mm - 1.0).abs() < 0.1, "simulated board's depth gradient {sim_gradient_mm} mm/px");
     assert!((0.11..0.13).contains(&c.adi_real.fraction_in_band), "real mixed fraction {}", c.adi_real.fraction_in_band);
 
     let criteria: Vec<_> = c.rows.iter().filter(|r| r.pass.is_some()).collect();

@@ -10,7 +10,7 @@
 
 use gfs::image::Image;
 
-use super::image_ops::{Roi, erode, median_filter, otsu_threshold, quadratic_residuals};
+use super::image_ops::{Roi, erode, median_filter, otsu_threshold, QuadraticFit};
 
 /// Why the analysis could not be done.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -35,6 +35,10 @@ pub enum AmplitudeBiasError {
 pub struct AmplitudeBias {
     /// Mean depth in the region, metres.
     pub mean_depth_m: f64,
+    /// Depth gradient of the fitted surface at the region's centre along columns and rows,
+    /// metres per pixel: the board's tilt. Under rounding to whole millimetres it decides
+    /// how many rounding steps the region spans, and so how the noise proxy samples them.
+    pub depth_gradient_m_per_px: (f64, f64),
     /// Standard deviation of the residuals from the quadratic fit, metres.
     pub residual_std_m: f64,
     /// Mean residual of the dark class minus that of the bright class, metres (positive:
@@ -80,8 +84,8 @@ pub fn analyse(
     }
     let depth = roi.crop(depth_m);
     let amp = roi.crop(amplitude);
-    let residuals =
-        quadratic_residuals(&depth).ok_or(AmplitudeBiasError::Unusable("too few valid pixels"))?;
+    let fit = QuadraticFit::new(&depth).ok_or(AmplitudeBiasError::Unusable("too few valid pixels"))?;
+    let residuals = &fit.residuals;
     let threshold = otsu_threshold(&amp.data)
         .ok_or(AmplitudeBiasError::Unusable("the amplitude is uniform"))?;
     let valid = depth.map(|d| d.is_finite());
@@ -108,8 +112,8 @@ pub fn analyse(
         }
     };
     let stats = |mask: &Image<bool>, values: &Image<f64>| mean_std(mask, values);
-    let (dark_mean, _, n_dark) = stats(&dark, &residuals);
-    let (bright_mean, _, n_bright) = stats(&bright, &residuals);
+    let (dark_mean, _, n_dark) = stats(&dark, residuals);
+    let (bright_mean, _, n_bright) = stats(&bright, residuals);
     if n_dark < 10 || n_bright < 10 {
         return Err(AmplitudeBiasError::Unusable(
             "fewer than 10 dark or bright pixels remain after erosion",
@@ -120,9 +124,10 @@ pub fn analyse(
     let (amp_dark, _, _) = stats(&dark, &amp);
     let (amp_bright, _, _) = stats(&bright, &amp);
     let (mean_depth, _, _) = stats(&valid, &depth);
-    let (_, residual_std, _) = stats(&valid, &residuals);
+    let (_, residual_std, _) = stats(&valid, residuals);
     Ok(AmplitudeBias {
         mean_depth_m: mean_depth,
+        depth_gradient_m_per_px: fit.centre_gradient(),
         residual_std_m: residual_std,
         dark_minus_bright_m: dark_mean - bright_mean,
         noise_dark_m: noise_dark,

@@ -43,37 +43,59 @@ impl Roi {
     }
 }
 
-/// Residuals of a least-squares quadratic surface `z = f(x, y)` fitted to the finite
-/// pixels (NaN stays NaN). `None` if fewer than six pixels are finite or the fit is singular.
-pub fn quadratic_residuals(values: &Image<f64>) -> Option<Image<f64>> {
-    let samples: Vec<(f64, f64, f64)> = (0..values.height)
-        .flat_map(|y| (0..values.width).map(move |x| (x, y)))
-        .filter_map(|(x, y)| {
-            let z = *values.get(x, y);
-            z.is_finite().then_some((x as f64, y as f64, z))
-        })
-        .collect();
-    if samples.len() < 6 {
-        return None;
-    }
-    let basis = |x: f64, y: f64| [1.0, x, y, x * x, x * y, y * y];
-    let a = DMatrix::from_fn(samples.len(), 6, |i, j| basis(samples[i].0, samples[i].1)[j]);
-    let b = DVector::from_iterator(samples.len(), samples.iter().map(|s| s.2));
-    let coef = a.svd(true, true).solve(&b, 1e-12).ok()?;
-    Some(Image {
-        width: values.width,
-        height: values.height,
-        data: values
-            .data
-            .iter()
-            .enumerate()
-            .map(|(i, &z)| {
-                let (x, y) = ((i % values.width) as f64, (i / values.width) as f64);
-                let fit: f64 = basis(x, y).iter().zip(coef.iter()).map(|(p, c)| p * c).sum();
-                z - fit
+/// A least-squares quadratic surface `z = f(x, y)` over an image's finite pixels.
+#[derive(Debug, Clone)]
+pub struct QuadraticFit {
+    /// Coefficients of `1, x, y, x², xy, y²` (pixel coordinates).
+    coef: [f64; 6],
+    /// The image minus the surface (NaN stays NaN).
+    pub residuals: Image<f64>,
+}
+
+impl QuadraticFit {
+    /// Fits the finite pixels of `values`. `None` if fewer than six pixels are finite or the
+    /// fit is singular.
+    pub fn new(values: &Image<f64>) -> Option<Self> {
+        let samples: Vec<(f64, f64, f64)> = (0..values.height)
+            .flat_map(|y| (0..values.width).map(move |x| (x, y)))
+            .filter_map(|(x, y)| {
+                let z = *values.get(x, y);
+                z.is_finite().then_some((x as f64, y as f64, z))
             })
-            .collect(),
-    })
+            .collect();
+        if samples.len() < 6 {
+            return None;
+        }
+        let a = DMatrix::from_fn(samples.len(), 6, |i, j| basis(samples[i].0, samples[i].1)[j]);
+        let b = DVector::from_iterator(samples.len(), samples.iter().map(|s| s.2));
+        let solved = a.svd(true, true).solve(&b, 1e-12).ok()?;
+        let coef: [f64; 6] = std::array::from_fn(|j| solved[j]);
+        let surface = |x: f64, y: f64| -> f64 { basis(x, y).iter().zip(&coef).map(|(p, c)| p * c).sum() };
+        let residuals = Image {
+            width: values.width,
+            height: values.height,
+            data: values
+                .data
+                .iter()
+                .enumerate()
+                .map(|(i, &z)| z - surface((i % values.width) as f64, (i / values.width) as f64))
+                .collect(),
+        };
+        Some(Self { coef, residuals })
+    }
+
+    /// The surface's gradient `(∂z/∂x, ∂z/∂y)` per pixel at the image's centre: how the
+    /// plane is tilted (and, for depth under rounding, how many rounding steps it crosses).
+    pub fn centre_gradient(&self) -> (f64, f64) {
+        let (w, h) = (self.residuals.width as f64, self.residuals.height as f64);
+        let (x, y) = ((w - 1.0) / 2.0, (h - 1.0) / 2.0);
+        let c = &self.coef;
+        (c[1] + 2.0 * c[3] * x + c[4] * y, c[2] + c[4] * x + 2.0 * c[5] * y)
+    }
+}
+
+fn basis(x: f64, y: f64) -> [f64; 6] {
+    [1.0, x, y, x * x, x * y, y * y]
 }
 
 /// Otsu's threshold (maximal between-class variance) of the finite values, searched over
@@ -247,8 +269,11 @@ mod tests {
                 })
                 .collect(),
         };
-        let res = quadratic_residuals(&img).expect("fit");
-        assert!(res.data.iter().all(|r| r.abs() < 1e-9));
+        let fit = QuadraticFit::new(&img).expect("fit");
+        assert!(fit.residuals.data.iter().all(|r| r.abs() < 1e-9));
+        // At the centre (3.5, 2.5): 0.1 + 0.06·3.5 + 0.01·2.5 and −0.2 + 0.01·3.5 − 0.04·2.5.
+        let (gx, gy) = fit.centre_gradient();
+        assert!((gx - 0.335).abs() < 1e-9 && (gy + 0.265).abs() < 1e-9, "{gx} {gy}");
     }
 
     #[test]

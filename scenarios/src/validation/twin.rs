@@ -248,6 +248,18 @@ pub fn compare(reference_dir: &Path, seed: u64) -> Result<Comparison, TwinError>
         azure_simulated.amplitude_ratio,
     ));
     rows.push(inform(
+        "Azure checkerboard: depth gradient down the rows at the centre (scene input, the board's tilt)",
+        "mm/px",
+        mm(azure_real.depth_gradient_m_per_px.1),
+        mm(azure_simulated.depth_gradient_m_per_px.1),
+    ));
+    rows.push(inform(
+        "Azure checkerboard: depth gradient along the columns at the centre",
+        "mm/px",
+        mm(azure_real.depth_gradient_m_per_px.0),
+        mm(azure_simulated.depth_gradient_m_per_px.0),
+    ));
+    rows.push(inform(
         "Azure checkerboard: residual std after quadratic fit",
         "mm",
         mm(azure_real.residual_std_m),
