@@ -48,7 +48,8 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::error::{ProcessError, check_open_low, check_range};
-use crate::material::{Layer, MaterialState};
+use crate::grid::GridSpec;
+use crate::material::{Layer, LayerMaterial, MaterialState};
 use crate::maths::ErfTable;
 use crate::noise::Fbm;
 use crate::runoff::run_off;
@@ -315,6 +316,95 @@ impl Segment {
     }
 }
 
+/// What the footprint of a segment meets on the grid: the surface snapshot (heights and
+/// slopes) and the material's rebound, with the `erf` table the per-cell loop reads.
+struct FootprintCells<'a> {
+    grid: &'a GridSpec,
+    base: &'a [f32],
+    slope_x: &'a [f32],
+    slope_y: &'a [f32],
+    erf: ErfTable,
+    inv_rho: f32,
+    rebound_normal: f32,
+    rebound_grazing: f32,
+}
+
+impl<'a> FootprintCells<'a> {
+    fn new(grid: &'a GridSpec, base: &'a [f32], slope_x: &'a [f32], slope_y: &'a [f32], mat: &LayerMaterial) -> Self {
+        Self {
+            grid,
+            base,
+            slope_x,
+            slope_y,
+            erf: ErfTable::new(),
+            inv_rho: (1.0 / mat.density_kg_per_m3) as f32,
+            rebound_normal: mat.rebound_normal as f32,
+            rebound_grazing: mat.rebound_grazing as f32,
+        }
+    }
+
+    /// Adds segment `s`'s deposit to row `iy`: thickness to `row`, deposit-weighted time to
+    /// `row_t` and deposit-weighted stand-off to `row_d`. Returns the rebounded mass per unit
+    /// area summed over the row's cells.
+    fn deposit_row(&self, s: &Segment, iy: usize, row: &mut [f32], row_t: &mut [f32], row_d: &mut [f32]) -> f32 {
+        let k = &s.kernel;
+        let dy = (self.grid.y_m(iy) - s.n0.y) as f32;
+        let mut seg_rebound = 0.0f32;
+        for ix in s.ix.0..=s.ix.1 {
+            let i = iy * self.grid.nx + ix;
+            let dx = (self.grid.x_m(ix) - s.n0.x) as f32;
+            let h = self.base[i];
+            let denom = k.nz - h;
+            if denom < 0.05 * k.height {
+                continue;
+            }
+            // Central projection onto the reference plane; the along-track
+            // quadratic form in tau is a tau^2 - 2 b tau + c with a = lambda^2 a1.
+            let lambda = k.height / denom;
+            let inv_lambda = denom * k.inv_height;
+            let (rx, ry) = (dx * lambda - k.off_x, dy * lambda - k.off_y);
+            let c = k.a00 * rx * rx + 2.0 * k.a01 * rx * ry + k.a11 * ry * ry;
+            let (mass_area, tau) = if k.moving {
+                let bw = k.aw_x * rx + k.aw_y * ry;
+                let e = c - bw * bw * k.inv_a1;
+                if e > CUTOFF_E {
+                    continue;
+                }
+                let m = bw * k.inv_a1 * inv_lambda;
+                let kk = lambda * k.k1;
+                let (lo, hi) = (-kk * m, kk * (1.0 - m));
+                let span = if lo > 3.9 || hi < -3.9 {
+                    continue;
+                } else if lo < -3.9 && hi > 3.9 {
+                    2.0
+                } else {
+                    self.erf.at(hi) - self.erf.at(lo)
+                };
+                let tau = m.clamp(0.0, 1.0);
+                // lambda^2 (area scaling) / lambda (sqrt(pi / 2a)) = lambda.
+                (lambda * k.scale * (-0.5 * e).exp() * span * s.flux_at(tau), tau)
+            } else {
+                if c > CUTOFF_E {
+                    continue;
+                }
+                (lambda * lambda * k.scale * (-0.5 * c).exp() * s.flux_at(0.5), 0.5)
+            };
+            // Incidence: ray from the nozzle at closest approach to the cell.
+            let (px, py, pz) = (dx - k.w_x * tau, dy - k.w_y * tau, h - k.nz - k.dz * tau);
+            let (gx, gy) = (self.slope_x[i], self.slope_y[i]);
+            let n_dot = pz - gx * px - gy * py;
+            let cos2 = n_dot * n_dot / ((1.0 + gx * gx + gy * gy) * (px * px + py * py + pz * pz));
+            let rebound_frac = self.rebound_normal + (self.rebound_grazing - self.rebound_normal) * (1.0 - cos2);
+            seg_rebound += mass_area * rebound_frac;
+            let dt = mass_area * (1.0 - rebound_frac) * self.inv_rho;
+            row[ix] += dt;
+            row_t[ix] += dt * (k.t0 + tau * k.duration);
+            row_d[ix] += dt * k.d_ref * inv_lambda;
+        }
+        seg_rebound
+    }
+}
+
 struct Modulation {
     comps: [(f64, f64, f64); 2], // (amplitude, omega, phase)
 }
@@ -392,80 +482,23 @@ impl MaterialState {
                 }
             });
 
-        let erf_table = ErfTable::new();
         // Per-row deposition: thickness, deposit-weighted time and stand-off.
+        let cells = FootprintCells::new(&grid, &base, &slope_x, &slope_y, &mat);
         let mut fresh = vec![0.0f32; n];
         let mut acc_t = vec![0.0f32; n];
         let mut acc_d = vec![0.0f32; n];
         let cell_area = grid.cell_area_m2();
-        let inv_rho = (1.0 / mat.density_kg_per_m3) as f32;
-        let (r_n, r_g) = (mat.rebound_normal as f32, mat.rebound_grazing as f32);
         let rebound_kg: f64 = fresh
             .par_chunks_mut(grid.nx)
             .zip(acc_t.par_chunks_mut(grid.nx))
             .zip(acc_d.par_chunks_mut(grid.nx))
             .enumerate()
             .map(|(iy, ((row, row_t), row_d))| {
-                let y = grid.y_m(iy);
-                let mut rebound = 0.0f64;
-                for s in segments.iter().filter(|s| iy >= s.iy.0 && iy <= s.iy.1) {
-                    let k = &s.kernel;
-                    let dy = (y - s.n0.y) as f32;
-                    let mut seg_rebound = 0.0f32;
-                    for ix in s.ix.0..=s.ix.1 {
-                        let i = iy * grid.nx + ix;
-                        let dx = (grid.x_m(ix) - s.n0.x) as f32;
-                        let h = base[i];
-                        let denom = k.nz - h;
-                        if denom < 0.05 * k.height {
-                            continue;
-                        }
-                        // Central projection onto the reference plane; the along-track
-                        // quadratic form in tau is a tau^2 - 2 b tau + c with a = lambda^2 a1.
-                        let lambda = k.height / denom;
-                        let inv_lambda = denom * k.inv_height;
-                        let (rx, ry) = (dx * lambda - k.off_x, dy * lambda - k.off_y);
-                        let c = k.a00 * rx * rx + 2.0 * k.a01 * rx * ry + k.a11 * ry * ry;
-                        let (mass_area, tau) = if k.moving {
-                            let bw = k.aw_x * rx + k.aw_y * ry;
-                            let e = c - bw * bw * k.inv_a1;
-                            if e > CUTOFF_E {
-                                continue;
-                            }
-                            let m = bw * k.inv_a1 * inv_lambda;
-                            let kk = lambda * k.k1;
-                            let (lo, hi) = (-kk * m, kk * (1.0 - m));
-                            let span = if lo > 3.9 || hi < -3.9 {
-                                continue;
-                            } else if lo < -3.9 && hi > 3.9 {
-                                2.0
-                            } else {
-                                erf_table.at(hi) - erf_table.at(lo)
-                            };
-                            let tau = m.clamp(0.0, 1.0);
-                            // lambda^2 (area scaling) / lambda (sqrt(pi / 2a)) = lambda.
-                            (lambda * k.scale * (-0.5 * e).exp() * span * s.flux_at(tau), tau)
-                        } else {
-                            if c > CUTOFF_E {
-                                continue;
-                            }
-                            (lambda * lambda * k.scale * (-0.5 * c).exp() * s.flux_at(0.5), 0.5)
-                        };
-                        // Incidence: ray from the nozzle at closest approach to the cell.
-                        let (px, py, pz) = (dx - k.w_x * tau, dy - k.w_y * tau, h - k.nz - k.dz * tau);
-                        let (gx, gy) = (slope_x[i], slope_y[i]);
-                        let n_dot = pz - gx * px - gy * py;
-                        let cos2 = n_dot * n_dot / ((1.0 + gx * gx + gy * gy) * (px * px + py * py + pz * pz));
-                        let rebound_frac = r_n + (r_g - r_n) * (1.0 - cos2);
-                        seg_rebound += mass_area * rebound_frac;
-                        let dt = mass_area * (1.0 - rebound_frac) * inv_rho;
-                        row[ix] += dt;
-                        row_t[ix] += dt * (k.t0 + tau * k.duration);
-                        row_d[ix] += dt * k.d_ref * inv_lambda;
-                    }
-                    rebound += f64::from(seg_rebound) * cell_area;
-                }
-                rebound
+                segments
+                    .iter()
+                    .filter(|s| iy >= s.iy.0 && iy <= s.iy.1)
+                    .map(|s| f64::from(cells.deposit_row(s, iy, row, row_t, row_d)) * cell_area)
+                    .sum::<f64>()
             })
             .collect::<Vec<f64>>()
             .into_iter()
