@@ -8,4 +8,4 @@ pub mod ply;
 pub mod png16;
 
 pub use atomic::write_atomic;
-pub use error::IoError;
+pub use error::{IoError, chain_message};
