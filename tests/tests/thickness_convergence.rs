@@ -38,7 +38,7 @@ fn flat_panel_converges_with_less_material_than_fixed_passes() {
 }
 
 #[test]
-#[ignore = "not met yet: on the reduced irregular panel the first correction of step I lowers the true share within tolerance (0.96 -> 0.81, then a stop for too much) because the spray footprint and the gun-on margin are wider than the thin regions; see README, Limitations"]
+#[ignore = "not met: on the reduced irregular panel the first correction of step I lowers the true share within tolerance (0.96 -> 0.81, then a stop for too much): the texture's slopes, finer than the 0.1 m spray footprint, get cos(slope) of the thickness and a correction cannot be that narrow; see README, Limitations"]
 fn irregular_panel_converges_with_less_material_than_fixed_passes() {
     check("thickness_convergence_irregular");
 }
