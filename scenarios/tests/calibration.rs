@@ -1,4 +1,4 @@
-//! `calibration.toml`, reduced (smaller panel, fewer hand–eye poses and frames): the
+//! `calibration.toml`, reduced (smaller panel, fewer frames; the same 96 hand–eye views): the
 //! commissioning calibrates every camera and every thickness check is scored with and
 //! without the calibration.
 
@@ -26,7 +26,7 @@ fn reduced() -> Scenario {
     };
     edit(&mut table, "mould", "size_m", toml::Value::Array(vec![0.3.into(), 0.24.into()]));
     edit(&mut table, "scan", "frames", 8.into());
-    edit(&mut table, "commissioning", "hand_eye_poses", 24.into());
+    edit(&mut table, "commissioning", "hand_eye_poses", 96.into());
     edit(&mut table, "commissioning", "calibration_frames", 4.into());
     edit(&mut table, "outputs", "maps", false.into());
     edit(&mut table, "outputs", "clouds", false.into());
@@ -34,12 +34,14 @@ fn reduced() -> Scenario {
 }
 
 /// Every camera gets a depth compensation that lowers its plane residual and a hand–eye
-/// estimate from its own views of the sphere on its post. A fit with the factory intrinsics
-/// absorbs the lens's own error (equivalent to a rotation of up to 0.1°), so the estimate is
-/// held against the true mount turned by that rotation: within three of its own standard
-/// errors and within 1 mm / 0.1°; against the true mount itself, within the lens's rotation
-/// plus 0.1°. The calibrated thickness error is at most issue 5's 1.0 mm and below the
-/// uncalibrated one in every check (the full scenario, with 48 views, is in the README).
+/// estimate from its own 96 views of the sphere on its post (the full scenario's count; the
+/// panel and the frames per view are reduced). A fit with the factory intrinsics absorbs
+/// the lens's own error (equivalent to a rotation of up to 0.1°), so the estimate is held
+/// against the true mount turned by that rotation, the mount that suits the reported
+/// intrinsics: within three of its own standard errors and within issue 5's 0.5 mm /
+/// 0.05°; against the true mount itself, within the lens's rotation plus 0.05°. The
+/// calibrated thickness error is at most issue 5's 1.0 mm and below the uncalibrated one in
+/// every check.
 #[test]
 fn calibration_recovers_the_mounts_and_lowers_the_thickness_error() {
     let scenario = reduced();
@@ -62,8 +64,8 @@ fn calibration_recovers_the_mounts_and_lowers_the_thickness_error() {
         let (mm, deg) = (h.lens_corrected_error_mm, h.lens_corrected_error_deg);
         assert!(mm < (3.0 * h.translation_sigma_mm).max(ROBOT_ABSOLUTE_RMS_MM), "{}: {mm:.2} mm, sigma {:.2} mm", h.camera, h.translation_sigma_mm);
         assert!(deg < 3.0 * h.rotation_sigma_deg, "{}: {deg:.3} deg, sigma {:.3} deg", h.camera, h.rotation_sigma_deg);
-        assert!(mm < 1.0 && deg < 0.1, "{}: {mm:.2} mm / {deg:.3} deg from the lens-corrected mount", h.camera);
-        assert!(h.estimated_error_deg < h.lens_rotation_deg + 0.1, "{}: {:.3} deg from the true mount, lens {:.3} deg", h.camera, h.estimated_error_deg, h.lens_rotation_deg);
+        assert!(mm <= 0.5 && deg <= 0.05, "{}: {mm:.2} mm / {deg:.3} deg from the lens-corrected mount", h.camera);
+        assert!(h.estimated_error_deg < h.lens_rotation_deg + 0.05, "{}: {:.3} deg from the true mount, lens {:.3} deg", h.camera, h.estimated_error_deg, h.lens_rotation_deg);
     }
     let checks = &report.thickness["I"].checks;
     assert!(!checks.is_empty());
