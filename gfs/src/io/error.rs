@@ -40,6 +40,7 @@ impl IoError {
         }
     }
 }
+
 /// The message of `err` followed by those of its causes, each said once: the form the
 /// command-line tools print. Errors here name their cause in their own message and also
 /// return it as their `source` (so that callers can inspect it), and `anyhow`'s contexts
