@@ -445,7 +445,11 @@ pub struct CommissioningSpec {
     /// Also run every thickness check with the uncalibrated camera models (drawing mounts,
     /// no depth compensation) and report both errors: the calibration's effect.
     pub compare_uncalibrated: bool,
-    /// Robot poses per camera for the hand–eye calibration (sphere target views).
+    /// Robot poses per camera for the hand–eye calibration (sphere target views). Default
+    /// 96: with 24 the mounts came out up to 0.94 mm / 0.11° off, with 96 within 0.43 mm /
+    /// 0.041° of the mount that suits the reported intrinsics (scenarios/README.md,
+    /// Calibration); the commissioning of four cameras then takes about two minutes of wall
+    /// time on a 2-core machine.
     pub hand_eye_poses: usize,
     /// Frames averaged per calibration capture (plane, reflectance target, sphere target).
     pub calibration_frames: usize,
@@ -457,7 +461,7 @@ impl Default for CommissioningSpec {
             depth_compensation: false,
             hand_eye: false,
             compare_uncalibrated: false,
-            hand_eye_poses: 24,
+            hand_eye_poses: 96,
             calibration_frames: 10,
         }
     }

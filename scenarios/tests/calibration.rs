@@ -26,7 +26,6 @@ fn reduced() -> Scenario {
     };
     edit(&mut table, "mould", "size_m", toml::Value::Array(vec![0.3.into(), 0.24.into()]));
     edit(&mut table, "scan", "frames", 8.into());
-    edit(&mut table, "commissioning", "hand_eye_poses", 96.into());
     edit(&mut table, "commissioning", "calibration_frames", 4.into());
     edit(&mut table, "outputs", "maps", false.into());
     edit(&mut table, "outputs", "clouds", false.into());
