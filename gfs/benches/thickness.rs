@@ -76,7 +76,7 @@ fn view(camera: &CameraModel, x: f64, y: f64, tilt: f64, seed: u64) -> GeoView {
 }
 
 fn thickness_config() -> ThicknessConfig {
-    ThicknessConfig { low_m: -2e-3, high_m: 3e-3, target_m: None, min_region_area_m2: 0.01, nozzle: NozzleLimits::default() }
+    ThicknessConfig { low_m: -2e-3, high_m: 3e-3, target_m: None, min_region_area_m2: 0.01, correction_reach_m: 0.0, nozzle: NozzleLimits::default() }
 }
 
 fn bench_thickness(c: &mut Criterion) {

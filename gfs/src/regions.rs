@@ -13,7 +13,21 @@ pub fn connected_components<K: Copy + PartialEq>(
     rows: usize,
     key: impl Fn(usize) -> Option<K>,
 ) -> Vec<(K, Vec<u32>)> {
+    linked_components(cols, rows, 1, key)
+}
+
+/// Components of the cells that carry a key, cells linking when their keys are equal and
+/// they lie within `reach` cells of each other along both axes (1: 8-connected; more: cells
+/// separated by gaps up to `reach - 1` cells wide join, as patches one tool pass covers
+/// together). Order as in [`connected_components`].
+pub fn linked_components<K: Copy + PartialEq>(
+    cols: usize,
+    rows: usize,
+    reach: usize,
+    key: impl Fn(usize) -> Option<K>,
+) -> Vec<(K, Vec<u32>)> {
     let n = cols * rows;
+    let reach = reach.max(1) as isize;
     let mut seen = vec![false; n];
     let mut out = Vec::new();
     let mut stack = Vec::new();
@@ -28,8 +42,8 @@ pub fn connected_components<K: Copy + PartialEq>(
         while let Some(i) = stack.pop() {
             cells.push(i as u32);
             let (c, r) = ((i % cols) as isize, (i / cols) as isize);
-            for dr in -1..=1 {
-                for dc in -1..=1 {
+            for dr in -reach..=reach {
+                for dc in -reach..=reach {
                     let (nc, nr) = (c + dc, r + dr);
                     if nc < 0 || nr < 0 || nc >= cols as isize || nr >= rows as isize {
                         continue;
@@ -104,5 +118,15 @@ mod tests {
         a.sort_unstable();
         assert_eq!(a, vec![0, 5, 8]);
         assert_eq!(comps[1].1.len(), 3);
+    }
+
+    #[test]
+    fn linked_components_bridge_gaps_narrower_than_the_reach() {
+        // 8 x 1 grid: A . . A . . . A: gaps of 2 and 3 cells.
+        let keys = [Some(()), None, None, Some(()), None, None, None, Some(())];
+        let sizes = |reach| linked_components(8, 1, reach, |i| keys[i]).iter().map(|c| c.1.len()).collect::<Vec<_>>();
+        assert_eq!(sizes(1), vec![1, 1, 1]);
+        assert_eq!(sizes(3), vec![2, 1]);
+        assert_eq!(sizes(4), vec![3]);
     }
 }

@@ -571,6 +571,7 @@ mod tests {
                 high_m: 0.003,
                 target_m: None,
                 min_region_area_m2: 0.001,
+                correction_reach_m: 0.0,
                 nozzle: NozzleLimits::default(),
             },
             target_m: 0.0,
@@ -596,6 +597,7 @@ mod tests {
             mean_value_m: value,
             extreme_value_m: value,
             near_value_m: value,
+            lift_m: f64::NAN,
             actionable: true,
         }
     }

@@ -60,32 +60,26 @@ pub fn thickness_error(fused: &FusedSurface, truth_m: &[f32]) -> ThicknessError 
 }
 
 /// Share of the mould's cells whose true layer thickness (GFRC, or GFRC + concrete) lies
-/// within the tolerance of the design thickness, along the mould normal.
-pub fn fraction_within_tolerance(state: &MaterialState, layers: &[Layer], design_m: f64, low_m: f64, high_m: f64) -> f64 {
-    let per_layer: Vec<Vec<f32>> = layers.iter().map(|&l| state.normal_thickness_m(l)).collect();
+/// within the tolerance of the design thickness, along the design's thickness direction
+/// (`cosines`: [`sim::design::DesignModel::thickness_cosines`]).
+pub fn fraction_within_tolerance(state: &MaterialState, layers: &[Layer], cosines: &[f32], design_m: f64, low_m: f64, high_m: f64) -> f64 {
+    let per_layer: Vec<&[f32]> = layers.iter().map(|&l| state.thickness_m(l)).collect();
     let n = state.grid().len();
     let within = (0..n)
         .filter(|&i| {
-            let t: f64 = per_layer.iter().map(|v| f64::from(v[i])).sum();
-            let d = t - design_m;
+            let vertical: f64 = per_layer.iter().map(|v| f64::from(v[i])).sum();
+            let d = vertical * f64::from(cosines[i]) - design_m;
             d >= low_m && d <= high_m
         })
         .count();
     within as f64 / n.max(1) as f64
 }
 
-/// Design volume of the layers on the mould, m³ (design thickness along the normal times the
-/// mould's surface area).
-pub fn design_volume_m3(state: &MaterialState, thickness_m: f64) -> f64 {
-    let g = state.grid();
-    let h = state.mould().height_m();
-    let mut area = 0.0;
-    for iy in 0..g.ny {
-        for ix in 0..g.nx {
-            let (gx, gy) = g.gradient(h, ix, iy);
-            area += g.cell_area_m2() * (1.0 + f64::from(gx * gx + gy * gy)).sqrt();
-        }
-    }
+/// Design volume of the layers on the mould, m³: the design thickness along the thickness
+/// direction over every cell (`cosines` as for [`fraction_within_tolerance`]), i.e. the
+/// vertical `t / cos` times the cell's area.
+pub fn design_volume_m3(state: &MaterialState, cosines: &[f32], thickness_m: f64) -> f64 {
+    let area: f64 = cosines.iter().map(|&c| state.grid().cell_area_m2() / f64::from(c)).sum();
     area * thickness_m
 }
 

@@ -21,7 +21,7 @@ use gfs::steps::{CheckedStep, ProductionStep};
 use gfs::thickness::ThicknessConfig;
 use gfs::workflow::{CheckResults, Instruction, WorkRegion, Workflow, WorkflowConfig};
 use indicatif::{ProgressBar, ProgressStyle};
-use sim::design::{DesignModel, DesignStage};
+use sim::design::DesignStage;
 use sim::material::Layer;
 use sim::tof::ThermalState;
 
@@ -324,6 +324,9 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
             high_m: scenario.design.tolerance_high_m,
             target_m: Some(0.5 * scenario.design.tolerance_high_m.min(-scenario.design.tolerance_low_m).max(0.0)),
             min_region_area_m2: footprint,
+            // A correction's gun opens over its region grown by half a line spacing
+            // (`rework`), and the footprint spreads the spray a radius beyond that.
+            correction_reach_m: 0.5 * scenario.process.spray.line_spacing_m + (footprint / std::f64::consts::PI).sqrt(),
             nozzle: limits,
         },
         deposition,
@@ -342,10 +345,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
 /// The design surfaces of `cell`'s panel as the GFS gets them: exported to STL in `out_dir`
 /// (a CAD export), read back, and gridded at the check cell size.
 fn designs(scenario: &Scenario, cell: &Cell, out_dir: &Path) -> Result<(Design, Design)> {
-    let design_model = DesignModel {
-        gfrc_thickness_m: scenario.design.gfrc_thickness_m,
-        concrete_thickness_m: scenario.design.concrete_thickness_m,
-    };
+    let design_model = scenario.design.model();
     let design = |stage: DesignStage, name: &str| -> Result<Design> {
         let stride = ((scenario.design.check_cell_m / scenario.mould.cell_m).round() as usize).max(1);
         let mesh = design_model.mesh(cell.material.mould(), stage, stride).context("exporting the design")?;
@@ -394,18 +394,19 @@ fn work_full(scenario: &Scenario, cell: &mut Cell, station: &GfsStation, step: P
     }
     // Feedback: full passes at the scenario's stand-off, no slower than its speed, as few
     // as the fitted deposition relation allows, each pass sped up so that together they
-    // deposit the design thickness plus half the GFS's correction target (a quarter of
-    // the way into the band's upper part): enough that the spread of the layer rarely falls
-    // below the band, little enough that what falls short is left to the corrections (the
-    // half was chosen from runs of thickness_convergence_flat: aiming at the design left
-    // 75 % of layer III within tolerance, at the middle of the band used more material than
-    // the naive passes). An operator who cannot check must aim higher.
+    // deposit the design thickness plus `first_pass_aim` of the GFS's correction target
+    // (by default half: a quarter of the way into the band's upper part): enough that the
+    // spread of the layer rarely falls below the band, little enough that what falls short
+    // is left to the corrections (the half was chosen from runs of
+    // thickness_convergence_flat: aiming at the design left 75 % of layer III within
+    // tolerance, at the middle of the band used more material than the naive passes). An
+    // operator who cannot check must aim higher.
     let layer = if step == ProductionStep::I {
         scenario.design.gfrc_thickness_m
     } else {
         scenario.design.concrete_thickness_m
     };
-    let target = layer + 0.5 * station.thickness.target_m.unwrap_or(0.0);
+    let target = layer + scenario.strategy.first_pass_aim * station.thickness.target_m.unwrap_or(0.0);
     let limits = NozzleLimits {
         speed_min_m_per_s: default.speed_m_per_s,
         standoff_min_m: default.standoff_m,
@@ -537,7 +538,8 @@ fn score(
             station.fuse_uncalibrated(step, data)?.map(|f| metrics::thickness_error(&f, &truth));
         let (layers, design_m) = layers_of(scenario, step);
         let d = &scenario.design;
-        let within = metrics::fraction_within_tolerance(&cell.material, layers, design_m, d.tolerance_low_m, d.tolerance_high_m);
+        let cosines = d.model().thickness_cosines(cell.material.mould());
+        let within = metrics::fraction_within_tolerance(&cell.material, layers, &cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
         let iteration = report.thickness_checks(step).len();
         let name = format!("thickness_{}_{iteration}", step.name());
         if scenario.outputs.maps || scenario.outputs.clouds {

@@ -221,6 +221,22 @@ pub struct DesignSpec {
     pub tolerance_high_m: f64,
     /// Cell size of the GFS's design grid (the fused thickness map), metres.
     pub check_cell_m: f64,
+    /// Thickness is designed and scored along the normal of the mould smoothed by a Gaussian
+    /// of this standard deviation, metres; 0 takes the mould's own normal (see
+    /// [`sim::design::DesignModel::normal_smoothing_m`]). For a face texture finer than the
+    /// layer.
+    pub normal_smoothing_m: f64,
+}
+
+impl DesignSpec {
+    /// The design model the cell's CAD export is made from.
+    pub fn model(&self) -> sim::design::DesignModel {
+        sim::design::DesignModel {
+            gfrc_thickness_m: self.gfrc_thickness_m,
+            concrete_thickness_m: self.concrete_thickness_m,
+            normal_smoothing_m: self.normal_smoothing_m,
+        }
+    }
 }
 
 impl Default for DesignSpec {
@@ -233,6 +249,7 @@ impl Default for DesignSpec {
             tolerance_low_m: -0.002,
             tolerance_high_m: 0.004,
             check_cell_m: 0.005,
+            normal_smoothing_m: 0.0,
         }
     }
 }
@@ -338,6 +355,10 @@ pub struct StrategySpec {
     /// With `feedback`, also produce an identical panel (same seed) with the naive strategy
     /// and report it as the baseline.
     pub compare_naive: bool,
+    /// Where the feedback strategy's first passes of a layer aim above its design thickness,
+    /// as a fraction of the GFS's correction target (the middle of the tolerance band): 0 aims
+    /// at the design, 1 at the middle of the band.
+    pub first_pass_aim: f64,
 }
 
 impl Default for StrategySpec {
@@ -348,6 +369,7 @@ impl Default for StrategySpec {
             naive_concrete_passes: 9,
             steps: vec!["I".into(), "II".into(), "III".into(), "IV".into()],
             compare_naive: false,
+            first_pass_aim: 0.5,
         }
     }
 }
@@ -658,6 +680,8 @@ impl Scenario {
         range("design.tolerance_low_m", self.design.tolerance_low_m, -0.05, 0.0)?;
         range("design.tolerance_high_m", self.design.tolerance_high_m, 0.0, 0.05)?;
         range("design.check_cell_m", self.design.check_cell_m, self.mould.cell_m, 0.05)?;
+        range("design.normal_smoothing_m", self.design.normal_smoothing_m, 0.0, 0.5)?;
+        range("strategy.first_pass_aim", self.strategy.first_pass_aim, 0.0, 2.0)?;
         let p = &self.process;
         range("process.spray.speed_m_per_s", p.spray.speed_m_per_s, 0.01, p.spray.nozzle.max_speed_m_per_s)?;
         range("process.spray.standoff_m", p.spray.standoff_m, p.spray.nozzle.min_standoff_m, p.spray.nozzle.max_standoff_m)?;
@@ -771,5 +795,13 @@ mod tests {
         let bad = QUICKSTART.replace("frames = 30", "frames = 0");
         let err = Scenario::from_str(&bad, "x.toml", PathBuf::new()).expect_err("zero frames");
         assert!(err.to_string().contains("scan.frames"), "{err}");
+        for (table, line, key) in [
+            ("[design]", "normal_smoothing_m = -0.01", "design.normal_smoothing_m"),
+            ("[strategy]", "first_pass_aim = 3.0", "strategy.first_pass_aim"),
+        ] {
+            let bad = QUICKSTART.replace(table, &format!("{table}\n{line}"));
+            let err = Scenario::from_str(&bad, "x.toml", PathBuf::new()).expect_err(key);
+            assert!(err.to_string().contains(key), "{err}");
+        }
     }
 }

@@ -1,10 +1,18 @@
 //! The design model: the target surface as a CAD export would give it to the GFS.
 //!
 //! The target after step I is the mould offset by the GFRC design thickness, after step III by
-//! the GFRC plus the concrete thickness, both measured along the mould normal. On the
-//! heightfield the offset is applied vertically as `t / cos(slope)`, the exact offset of a
-//! locally planar surface, with the cosine clamped at 0.3 (73 deg) so that the offset stays a
-//! heightfield (a true normal offset folds over in valleys narrower than the thickness).
+//! the GFRC plus the concrete thickness, both measured along the design's *thickness
+//! direction*: the normal of the mould, or, with `normal_smoothing_m` set, the normal of the
+//! mould smoothed by a Gaussian of that standard deviation. The second is for moulds whose
+//! face carries a texture finer than the layer: the texture's own normal is no thickness
+//! direction for a layer thicker than its wavelength (offsets along it fold over), and a
+//! thickness gauge pushed square to the panel measures across the relief, not across every
+//! grain of the texture (an assumption about the design convention, stated in the README).
+//! On the heightfield the offset is applied vertically as `t / cos(slope)`, the exact offset
+//! of a locally planar surface, with the cosine clamped at 0.3 (73 deg) so that the offset
+//! stays a heightfield (a true normal offset folds over in valleys narrower than the
+//! thickness). The true thickness that scenarios score is measured along the same direction
+//! ([`DesignModel::thickness_cosines`]).
 //!
 //! The mesh is in the world frame, faces counter-clockwise seen from above, so normals point
 //! away from the mould (ARCHITECTURE.md). Export with [`TriangleMesh::write_stl`] or
@@ -38,6 +46,9 @@ pub struct DesignModel {
     pub gfrc_thickness_m: f64,
     /// Concrete back-up layer thickness.
     pub concrete_thickness_m: f64,
+    /// Standard deviation of the Gaussian the mould is smoothed with before its normal is
+    /// taken as the thickness direction, metres; 0 (the default) takes the mould's own normal.
+    pub normal_smoothing_m: f64,
 }
 
 impl Default for DesignModel {
@@ -47,6 +58,7 @@ impl Default for DesignModel {
         Self {
             gfrc_thickness_m: 0.012,
             concrete_thickness_m: 0.025,
+            normal_smoothing_m: 0.0,
         }
     }
 }
@@ -56,6 +68,7 @@ impl DesignModel {
     pub fn validate(&self) -> Result<(), ProcessError> {
         check_range("design.gfrc_thickness_m", self.gfrc_thickness_m, 1e-3, 0.1, "[0.001, 0.1] m")?;
         check_range("design.concrete_thickness_m", self.concrete_thickness_m, 0.0, 0.3, "[0, 0.3] m")?;
+        check_range("design.normal_smoothing_m", self.normal_smoothing_m, 0.0, 0.5, "[0, 0.5] m")?;
         Ok(())
     }
 
@@ -67,17 +80,30 @@ impl DesignModel {
         }
     }
 
-    /// Target surface height at every cell, metres above the grid datum.
-    pub fn target_height_m(&self, mould: &Mould, stage: DesignStage) -> Vec<f32> {
+    /// At every cell, the cosine between the thickness direction and the vertical: a vertical
+    /// thickness `h` is `h * cos` along the thickness direction.
+    pub fn thickness_cosines(&self, mould: &Mould) -> Vec<f32> {
         let g = mould.grid();
-        let t = self.thickness_m(stage) as f32;
+        let smoothed;
+        let h = if self.normal_smoothing_m > 0.0 {
+            smoothed = mould.smoothed_height_m(self.normal_smoothing_m);
+            &smoothed[..]
+        } else {
+            mould.height_m()
+        };
         (0..g.len())
             .map(|i| {
-                let (gx, gy) = g.gradient(mould.height_m(), i % g.nx, i / g.nx);
-                let cos = (1.0 / (1.0 + gx * gx + gy * gy).sqrt()).max(MIN_COS);
-                mould.height_m()[i] + t / cos
+                let (gx, gy) = g.gradient(h, i % g.nx, i / g.nx);
+                1.0 / (1.0 + gx * gx + gy * gy).sqrt()
             })
             .collect()
+    }
+
+    /// Target surface height at every cell, metres above the grid datum.
+    pub fn target_height_m(&self, mould: &Mould, stage: DesignStage) -> Vec<f32> {
+        let t = self.thickness_m(stage) as f32;
+        let cosines = self.thickness_cosines(mould);
+        mould.height_m().iter().zip(&cosines).map(|(&h, &cos)| h + t / cos.max(MIN_COS)).collect()
     }
 
     /// The target surface as a triangle mesh sampled every `stride` cells (the last row and
@@ -161,5 +187,34 @@ mod tests {
         let vertical = target[i] - mould.height_m()[i];
         let normal = vertical / (1.0 + slope * slope).sqrt();
         assert!((f64::from(normal) - 0.012).abs() < 1e-6, "normal thickness {normal}");
+    }
+
+    #[test]
+    fn smoothed_thickness_direction_follows_the_relief_not_the_texture() {
+        // A 20 % ramp with a 4 mm, 25 mm-wavelength texture (slopes up to 45 deg) on it.
+        let g = GridSpec::new(Vector3::zeros(), 0.001, 300, 40).expect("grid");
+        let heights = (0..g.len())
+            .map(|i| {
+                let x = (i % g.nx) as f32 * 0.001;
+                0.2 * x + 0.004 * (2.0 * std::f32::consts::PI * x / 0.025).sin()
+            })
+            .collect();
+        let mould = Mould::from_heights(g, heights).expect("mould");
+        let ramp_cos = 1.0 / (1.0f32 + 0.04).sqrt();
+        let own = DesignModel::default();
+        let smoothed = DesignModel { normal_smoothing_m: 0.02, ..DesignModel::default() };
+        let (c_own, c_smooth) = (own.thickness_cosines(&mould), smoothed.thickness_cosines(&mould));
+        let row: Vec<usize> = (80..220).map(|ix| 20 * g.nx + ix).collect();
+        assert!(row.iter().any(|&i| c_own[i] < 0.75), "the texture's own normal tilts by up to 45 deg");
+        for &i in &row {
+            assert!((c_smooth[i] - ramp_cos).abs() < 1e-3, "cell {i}: {} vs the ramp's {ramp_cos}", c_smooth[i]);
+        }
+        // The target is the mould, texture included, raised by t / cos along the smoothed normal.
+        let target = smoothed.target_height_m(&mould, DesignStage::Total);
+        for &i in &row {
+            let raised = target[i] - mould.height_m()[i];
+            assert!((raised * c_smooth[i] - 0.037).abs() < 1e-6);
+        }
+        assert!(DesignModel { normal_smoothing_m: -0.01, ..DesignModel::default() }.validate().is_err());
     }
 }

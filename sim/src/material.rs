@@ -284,7 +284,8 @@ impl MaterialConfig {
 /// The true per-cell state: the ground truth that scenarios score the GFS against.
 ///
 /// Every field has one value per grid cell (row-major, cell id `iy * nx + ix`). Thickness is
-/// vertical (along world z); [`MaterialState::normal_thickness_m`] converts it.
+/// vertical (along world z); [`crate::design::DesignModel::thickness_cosines`] converts it
+/// to the design's thickness direction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrueState {
     /// GFRC layer thickness, metres (vertical, including lumps and trowel ridges).
@@ -465,19 +466,6 @@ impl MaterialState {
     /// Vertical thickness of `layer` at every cell, metres.
     pub fn thickness_m(&self, layer: Layer) -> &[f32] {
         self.truth.thickness(layer)
-    }
-
-    /// Thickness of `layer` along the mould normal at every cell (vertical thickness times the
-    /// cosine of the mould slope), metres: what a thickness check along the design normal sees.
-    pub fn normal_thickness_m(&self, layer: Layer) -> Vec<f32> {
-        let g = self.grid();
-        let t = self.truth.thickness(layer);
-        (0..g.len())
-            .map(|i| {
-                let (gx, gy) = g.gradient(self.mould.height_m(), i % g.nx, i / g.nx);
-                t[i] / (1.0 + gx * gx + gy * gy).sqrt()
-            })
-            .collect()
     }
 
     /// The top layer at cell `i`, if any material is there.

@@ -228,6 +228,37 @@ impl Mould {
         )
     }
 
+    /// The mould's heights smoothed by a Gaussian of standard deviation `sigma_m` (separable,
+    /// clamped at the grid's edges; `sigma_m` below half a cell returns the heights as they
+    /// are): the mould without the detail finer than `sigma_m`, e.g. a face texture.
+    pub fn smoothed_height_m(&self, sigma_m: f64) -> Vec<f32> {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let sigma = sigma_m / self.grid.cell_m;
+        if sigma < 0.5 {
+            return self.height_m.clone();
+        }
+        let reach = (3.0 * sigma).ceil() as isize;
+        let kernel: Vec<f64> = (-reach..=reach).map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp()).collect();
+        let norm: f64 = kernel.iter().sum();
+        let kernel: Vec<f64> = kernel.iter().map(|w| w / norm).collect();
+        // One pass along a line of `n` values `step` apart, clamping at the ends.
+        let blur = |line: &dyn Fn(usize) -> f32, n: usize, out: &mut [f32]| {
+            for (i, o) in out.iter_mut().enumerate() {
+                let v: f64 = kernel
+                    .iter()
+                    .enumerate()
+                    .map(|(k, w)| w * f64::from(line((i as isize + k as isize - reach).clamp(0, n as isize - 1) as usize)))
+                    .sum();
+                *o = v as f32;
+            }
+        };
+        let mut rows = vec![0.0f32; nx * ny];
+        rows.par_chunks_mut(nx).enumerate().for_each(|(iy, out)| blur(&|ix| self.height_m[iy * nx + ix], nx, out));
+        let mut cols = vec![0.0f32; nx * ny];
+        cols.par_chunks_mut(ny).enumerate().for_each(|(ix, out)| blur(&|iy| rows[iy * nx + ix], ny, out));
+        (0..nx * ny).map(|i| cols[(i % nx) * ny + i / nx]).collect()
+    }
+
     /// Upward unit normal of the mould surface at cell `(ix, iy)`.
     pub fn normal(&self, ix: usize, iy: usize) -> Vector3<f64> {
         let (gx, gy) = self.grid.gradient(&self.height_m, ix, iy);
@@ -357,6 +388,28 @@ mod tests {
 
     fn grid(n: usize) -> GridSpec {
         GridSpec::centred(Vector3::new(1.3, 0.0, 0.5), [n as f64 * 0.002, n as f64 * 0.002], 0.002).expect("grid")
+    }
+
+    #[test]
+    fn smoothing_keeps_a_ramp_and_removes_a_fine_texture() {
+        // A 10 % ramp along x with a 20 mm-wavelength, 2 mm texture on it, 2 mm cells.
+        let g = grid(200);
+        let heights = (0..g.len())
+            .map(|i| {
+                let x = (i % g.nx) as f64 * g.cell_m;
+                (0.1 * x + 0.002 * (2.0 * std::f64::consts::PI * x / 0.02).sin()) as f32
+            })
+            .collect();
+        let mould = Mould::from_heights(g, heights).expect("mould");
+        let smooth = mould.smoothed_height_m(0.01);
+        // Away from the clamped edges, only the ramp is left (the Gaussian's response at
+        // 20 mm is exp(-2 pi^2 (10/20)^2), 7e-3).
+        for ix in 40..160 {
+            let i = 100 * g.nx + ix;
+            let ramp = 0.1 * ix as f64 * g.cell_m;
+            assert!((f64::from(smooth[i]) - ramp).abs() < 3e-5, "cell {ix}: {} vs {ramp}", smooth[i]);
+        }
+        assert_eq!(mould.smoothed_height_m(0.0005), mould.height_m(), "below half a cell: unchanged");
     }
 
     #[test]

@@ -7,7 +7,7 @@ use thiserror::Error;
 use crate::deposition::{DepositionError, DepositionRelation, Infeasible, NozzleLimits, NozzleSetting};
 use crate::design_grid::DesignGrid;
 use crate::fusion::FusedSurface;
-use crate::regions::{RegionGeometry, connected_components};
+use crate::regions::{RegionGeometry, connected_components, linked_components};
 
 /// Errors of the thickness check.
 #[derive(Debug, Error, PartialEq)]
@@ -57,6 +57,11 @@ pub struct ThicknessConfig {
     pub target_m: Option<f64>,
     /// Smallest region that triggers an action (the tool footprint), square metres.
     pub min_region_area_m2: f64,
+    /// How far beyond a too-thin region's cells a correction deposits (the nozzle
+    /// controller's margin plus the footprint's half-width), metres; 0: not known, and the
+    /// correction lifts the region's least deficient part to the target whatever lies
+    /// around it (see [`Region::lift_m`]).
+    pub correction_reach_m: f64,
     /// The nozzle's valid range.
     pub nozzle: NozzleLimits,
 }
@@ -76,6 +81,9 @@ impl ThicknessConfig {
         }
         if !(self.min_region_area_m2.is_finite() && self.min_region_area_m2 >= 0.0) {
             return bad("min_region_area_m2", self.min_region_area_m2, "an area >= 0");
+        }
+        if !(self.correction_reach_m.is_finite() && self.correction_reach_m >= 0.0) {
+            return bad("correction_reach_m", self.correction_reach_m, "a distance >= 0");
         }
         if let Some(t) = self.target_m
             && !(t.is_finite() && t >= self.low_m && t <= self.high_m) {
@@ -128,6 +136,18 @@ pub struct Region {
     /// for too little (10th for too much), metres; NaN for unobserved regions. The 90 % is an
     /// assumption: close to the region's shallowest part, robust to single noisy cells.
     pub near_value_m: f64,
+    /// For too little: the thickness a correction adds, metres. With no correction reach
+    /// known, what lifts [`Region::near_value_m`] to the target. Otherwise the lift that
+    /// leaves the largest area within the thresholds among all the observed cells the spray
+    /// reaches (the region's and those within the reach of them), each raised by the lift,
+    /// and counted out above the upper threshold less a fifth of the lift (a correction's
+    /// deposit varies across its raster; the fifth is an assumption): the middle of the
+    /// lifts that do best, in 0.1 mm steps from the nozzle's thinnest deposit to what lifts
+    /// the region's deepest cell to the target. 0 where no such lift gains area over not
+    /// spraying (the region is then not actionable: spraying would push more of its
+    /// surroundings over the threshold than it brings in); NaN for other classes and for
+    /// regions too small to act on.
+    pub lift_m: f64,
     /// Whether it reaches the minimum area and so triggers an action.
     pub actionable: bool,
 }
@@ -140,7 +160,9 @@ pub enum Action {
     /// region's least deficient part ([`Region::near_value_m`]) to the target, not the mean
     /// missing: where the deficit varies across the region, the mean would overshoot its
     /// shallow parts, and too much material cannot be corrected while too little can (the
-    /// deeper parts get the rest in the next iteration).
+    /// deeper parts get the rest in the next iteration). Knowing how far the spray reaches,
+    /// it deposits [`Region::lift_m`]: the spray also lands around the region, on cells that
+    /// may already be near the upper threshold.
     SprayMore {
         /// Index into [`ThicknessReport::regions`].
         region: usize,
@@ -296,13 +318,14 @@ fn check(
             ThicknessClass::OffDesign => {}
         }
     }
-    let regions = regions(grid, &classes, &value_m, config.min_region_area_m2);
+    let thinnest = deposition.thickness_m(config.nozzle.speed_max_m_per_s, config.nozzle.standoff_max_m);
+    let regions = regions(grid, &classes, &value_m, config, target, thinnest);
     let mut actions = Vec::new();
     for (index, r) in regions.iter().enumerate().filter(|(_, r)| r.actionable) {
         actions.push(match r.class {
             ThicknessClass::TooLittle => {
                 let missing = target - r.mean_value_m;
-                match deposition.setting_for(target - r.near_value_m, &config.nozzle) {
+                match deposition.setting_for(r.lift_m, &config.nozzle) {
                     Ok(setting) => Action::SprayMore { region: index, missing_thickness_m: missing, setting },
                     Err(reason) => Action::CannotSpray { region: index, missing_thickness_m: missing, reason },
                 }
@@ -368,14 +391,91 @@ fn value_summary(grid: &DesignGrid, cells: &[u32], values: &[f32], too_much: boo
     (sum_v / area_m2, extreme, if too_much { -near } else { near })
 }
 
-/// 8-connected regions of too little, too much and unobserved cells, in scan order of
-/// their first cell (cells within a region in flood-fill order).
-fn regions(grid: &DesignGrid, classes: &[ThicknessClass], values: &[f32], min_area_m2: f64) -> Vec<Region> {
-    let key = |i: usize| match classes[i] {
-        ThicknessClass::OffDesign | ThicknessClass::Sufficient => None,
-        class => Some(class),
+/// [`Region::lift_m`] of a too-thin region's `cells` whose least deficient part has
+/// `near_m` and deepest cell `deepest_m`, for a nozzle whose thinnest deposit is
+/// `min_lift_m`.
+#[allow(clippy::too_many_arguments)]
+fn lift(
+    grid: &DesignGrid,
+    cells: &[u32],
+    values: &[f32],
+    config: &ThicknessConfig,
+    target: f64,
+    near_m: f64,
+    deepest_m: f64,
+    min_lift_m: f64,
+) -> f64 {
+    let reach = (config.correction_reach_m / grid.cell_size_m()).floor() as isize;
+    if reach <= 0 {
+        return target - near_m;
+    }
+    // The observed cells the spray reaches: the region's and those within `reach` of them.
+    let (cols, rows) = (grid.cols() as isize, grid.rows() as isize);
+    let mut reached = vec![false; grid.len()];
+    let mut covered: Vec<(f64, f64)> = Vec::new();
+    let mut take = |j: usize, reached: &mut [bool]| {
+        if !reached[j] {
+            reached[j] = true;
+            if grid.is_on_design(j) && values[j].is_finite() {
+                covered.push((f64::from(values[j]), grid.cell_area_m2(j)));
+            }
+        }
     };
-    connected_components(grid.cols(), grid.rows(), key)
+    for &i in cells {
+        let (c, r) = ((i as usize % grid.cols()) as isize, (i as usize / grid.cols()) as isize);
+        for dr in -reach..=reach {
+            for dc in -reach..=reach {
+                let (nc, nr) = (c + dc, r + dr);
+                if dc * dc + dr * dr <= reach * reach && nc >= 0 && nr >= 0 && nc < cols && nr < rows {
+                    take((nr * cols + nc) as usize, &mut reached);
+                }
+            }
+        }
+    }
+    let within = |lift: f64| -> f64 {
+        let (low, high) = (config.low_m, config.high_m - 0.2 * lift);
+        covered.iter().filter(|(v, _)| (low..=high).contains(&(v + lift))).map(|(_, a)| a).sum()
+    };
+    // The lifts the nozzle can deposit, from its thinnest up, in 0.1 mm steps.
+    const STEP_M: f64 = 1e-4;
+    let steps = ((target - deepest_m - min_lift_m) / STEP_M).ceil().max(0.0) as usize;
+    let lifts: Vec<f64> = (0..=steps).map(|k| min_lift_m + k as f64 * STEP_M).collect();
+    let scores: Vec<f64> = lifts.iter().map(|&l| within(l)).collect();
+    let best = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    // Ties within a square millimetre.
+    if best <= within(0.0) + 1e-6 {
+        return 0.0;
+    }
+    // The first run of best lifts, and its middle.
+    let first = scores.iter().position(|&s| s >= best - 1e-6).unwrap_or(0);
+    let last = first + scores[first..].iter().take_while(|&&s| s >= best - 1e-6).count() - 1;
+    0.5 * (lifts[first] + lifts[last])
+}
+
+/// Regions of too little, too much and unobserved cells, in scan order of their first cell
+/// (cells within a region in flood-fill order). Too-much and unobserved regions are
+/// 8-connected; too-little cells link across gaps narrower than the footprint's radius
+/// (`sqrt(min_region_area_m2 / pi)`), since one correction covers such patches together,
+/// and a texture's slopes leave a deficit as many small patches close together.
+fn regions(
+    grid: &DesignGrid,
+    classes: &[ThicknessClass],
+    values: &[f32],
+    config: &ThicknessConfig,
+    target: f64,
+    thinnest_m: f64,
+) -> Vec<Region> {
+    let footprint_cells = ((config.min_region_area_m2 / std::f64::consts::PI).sqrt() / grid.cell_size_m()).round() as usize;
+    let little = linked_components(grid.cols(), grid.rows(), footprint_cells, |i| {
+        (classes[i] == ThicknessClass::TooLittle).then_some(ThicknessClass::TooLittle)
+    });
+    let others = connected_components(grid.cols(), grid.rows(), |i| match classes[i] {
+        ThicknessClass::TooMuch | ThicknessClass::Unobserved => Some(classes[i]),
+        _ => None,
+    });
+    let mut components: Vec<(ThicknessClass, Vec<u32>)> = little.into_iter().chain(others).collect();
+    components.sort_by_key(|(_, cells)| cells[0]);
+    components
         .into_iter()
         .map(|(class, cells)| {
             let geometry = RegionGeometry::of(grid, &cells);
@@ -384,6 +484,14 @@ fn regions(grid: &DesignGrid, classes: &[ThicknessClass], values: &[f32], min_ar
                 (f64::NAN, f64::NAN, f64::NAN)
             } else {
                 value_summary(grid, &cells, values, class == ThicknessClass::TooMuch, geometry.area_m2)
+            };
+            let mut actionable = geometry.area_m2 >= config.min_region_area_m2;
+            let lift_m = if actionable && class == ThicknessClass::TooLittle {
+                let l = lift(grid, &cells, values, config, target, near, extreme, thinnest_m);
+                actionable = l > 0.0;
+                l
+            } else {
+                f64::NAN
             };
             Region {
                 class,
@@ -395,8 +503,78 @@ fn regions(grid: &DesignGrid, classes: &[ThicknessClass], values: &[f32], min_ar
                 mean_value_m: mean,
                 extreme_value_m: extreme,
                 near_value_m: near,
-                actionable: geometry.area_m2 >= min_area_m2,
+                lift_m,
+                actionable,
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::test_meshes::panel;
+
+    #[test]
+    fn a_correction_lifts_by_what_leaves_the_most_area_within_tolerance() {
+        // A flat 0.2 m panel on a 5 mm grid: a 4 mm deficit square of 30 mm (6 cells), a
+        // strip right of it at `right_m` (`right_cols` wide, 6 or `2 * half_rows` cells tall),
+        // the rest on the design.
+        let grid = DesignGrid::new(&panel(41, 0.2, |_, _| 0.0), 0.005).expect("grid");
+        let (cols, rows) = (grid.cols(), grid.rows());
+        let values = |right_m: f32, right_cols: usize, half_rows: usize| -> Vec<f32> {
+            (0..grid.len())
+                .map(|i| {
+                    let (c, r) = (i % cols, i / cols);
+                    let in_rows = |half: usize| (rows / 2 - half..rows / 2 + half).contains(&r);
+                    if in_rows(3) && (cols / 2 - 3..cols / 2 + 3).contains(&c) {
+                        -0.004
+                    } else if in_rows(half_rows) && (cols / 2 + 3..cols / 2 + 3 + right_cols).contains(&c) {
+                        right_m
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let config = ThicknessConfig {
+            low_m: -2e-3,
+            high_m: 3e-3,
+            target_m: None,
+            min_region_area_m2: 1e-4,
+            correction_reach_m: 0.0,
+            nozzle: NozzleLimits::default(),
+        };
+        let relation = DepositionRelation::default();
+        let run = |values: Vec<f32>, config: &ThicknessConfig| {
+            let n = values.len();
+            let report = check(&grid, values, vec![0.0; n], CheckMode::Deviation, config, &relation).expect("check");
+            let region = report.regions.iter().find(|r| r.class == ThicknessClass::TooLittle).expect("the deficit").clone();
+            let deposited = report.actions.iter().find_map(|a| match a {
+                Action::SprayMore { setting, .. } => {
+                    Some(relation.thickness_m(setting.speed_m_per_s, setting.standoff_m) * f64::from(setting.passes))
+                }
+                _ => None,
+            });
+            (region, deposited, report.decision)
+        };
+        // Not knowing its reach, the correction lifts the deficit to the target (0).
+        let (region, deposited, _) = run(values(0.001, 5, 3), &config);
+        assert!((region.lift_m - 0.004).abs() < 1e-9 && (deposited.expect("a correction") - 0.004).abs() < 1e-9);
+        // Reaching 30 mm around, it also covers the 30 strip cells 1 mm up and many on the
+        // design. Lifts of 2.0 mm bring the 36 deficit cells in; above 1.67 mm the strip
+        // (1 + lift > 3 - lift / 5) and above 2.5 mm the design cells leave: 2.0-2.5 do best.
+        let reach = ThicknessConfig { correction_reach_m: 0.03, ..config };
+        let (region, deposited, _) = run(values(0.001, 5, 3), &reach);
+        // (In 0.1 mm steps; the 4 mm deficit in single precision is a hair deeper.)
+        assert!((region.lift_m - 0.00225).abs() < 0.6e-4, "lift {}", region.lift_m);
+        assert!((deposited.expect("a correction") - region.lift_m).abs() < 1e-9);
+        // A taller strip 2.9 mm up: every lift loses more of it than it brings in.
+        let (region, deposited, decision) = run(values(0.0029, 8, 10), &reach);
+        assert_eq!(region.lift_m, 0.0);
+        assert!(!region.actionable && deposited.is_none() && decision == Decision::Continue);
+        let bad = ThicknessConfig { correction_reach_m: f64::NAN, ..config };
+        let v = values(0.001, 5, 3);
+        assert!(check(&grid, v.clone(), vec![0.0; v.len()], CheckMode::Deviation, &bad, &relation).is_err());
+    }
 }

@@ -9,7 +9,7 @@ use crate::fusion::views;
 use crate::scene::{self, Render};
 
 fn config(min_area_m2: f64) -> ThicknessConfig {
-    ThicknessConfig { low_m: -2e-3, high_m: 3e-3, target_m: None, min_region_area_m2: min_area_m2, nozzle: NozzleLimits::default() }
+    ThicknessConfig { low_m: -2e-3, high_m: 3e-3, target_m: None, min_region_area_m2: min_area_m2, correction_reach_m: 0.0, nozzle: NozzleLimits::default() }
 }
 
 #[test]

@@ -54,6 +54,11 @@ pub struct Args {
     /// Smallest region that triggers an action (the tool footprint), mm².
     #[arg(long, default_value_t = 10_000.0)]
     min_area_mm2: f64,
+    /// How far beyond a too-thin region a correction deposits, mm (margin plus footprint
+    /// half-width); a correction then adds no more than the cells it reaches can take
+    /// (default 0: unlimited).
+    #[arg(long, default_value_t = 0.0)]
+    correction_reach_mm: f64,
     /// Value corrections aim at, mm (default: 0 within the thresholds, or their middle in
     /// layer mode).
     #[arg(long, allow_negative_numbers = true)]
@@ -65,7 +70,7 @@ pub struct Args {
 
 /// Runs `gfs thickness`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    for (name, value) in [("--low", args.low), ("--high", args.high), ("--cell-mm", args.cell_mm), ("--min-area-mm2", args.min_area_mm2)] {
+    for (name, value) in [("--low", args.low), ("--high", args.high), ("--cell-mm", args.cell_mm), ("--min-area-mm2", args.min_area_mm2), ("--correction-reach-mm", args.correction_reach_mm)] {
         if !value.is_finite() {
             bail!("{name} {value} is not a finite number");
         }
@@ -78,6 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         high_m: args.high * 1e-3,
         target_m: args.target_mm.map(|t| t * 1e-3),
         min_region_area_m2: args.min_area_mm2 * 1e-6,
+        correction_reach_m: args.correction_reach_mm * 1e-3,
         nozzle: NozzleLimits::default(),
     };
     let fusion_config = FusionConfig {
