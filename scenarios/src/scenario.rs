@@ -357,7 +357,8 @@ pub struct StrategySpec {
     pub compare_naive: bool,
     /// Where the feedback strategy's first passes of a layer aim above its design thickness,
     /// as a fraction of the GFS's correction target (the middle of the tolerance band): 0 aims
-    /// at the design, 1 at the middle of the band.
+    /// at the design, 1 at the middle of the band, a negative value below the design (the
+    /// corrections, measured, then lay the rest).
     pub first_pass_aim: f64,
 }
 
@@ -681,7 +682,7 @@ impl Scenario {
         range("design.tolerance_high_m", self.design.tolerance_high_m, 0.0, 0.05)?;
         range("design.check_cell_m", self.design.check_cell_m, self.mould.cell_m, 0.05)?;
         range("design.normal_smoothing_m", self.design.normal_smoothing_m, 0.0, 0.5)?;
-        range("strategy.first_pass_aim", self.strategy.first_pass_aim, 0.0, 2.0)?;
+        range("strategy.first_pass_aim", self.strategy.first_pass_aim, -2.0, 2.0)?;
         let p = &self.process;
         range("process.spray.speed_m_per_s", p.spray.speed_m_per_s, 0.01, p.spray.nozzle.max_speed_m_per_s)?;
         range("process.spray.standoff_m", p.spray.standoff_m, p.spray.nozzle.min_standoff_m, p.spray.nozzle.max_standoff_m)?;
