@@ -2,7 +2,7 @@
 //!
 //! Random *processes* (clump events, hand jitter, patch layouts) draw from a seeded
 //! [`ChaCha8Rng`]. Spatial random *fields* (micro-texture, pores, fibres, annotation noise) are
-//! stateless functions of a 64-bit seed and the cell's lattice coordinates ([`hash_unit`]), so
+//! stateless functions of a 64-bit seed and the cell's lattice coordinates (`hash_unit`), so
 //! every row can be computed on any thread in any order with a bit-identical result.
 
 use rand::SeedableRng;
