@@ -391,55 +391,44 @@ fn value_summary(grid: &DesignGrid, cells: &[u32], values: &[f32], too_much: boo
     (sum_v / area_m2, extreme, if too_much { -near } else { near })
 }
 
-/// [`Region::lift_m`] of a too-thin region's `cells` whose least deficient part has
-/// `near_m` and deepest cell `deepest_m`, for a nozzle whose thinnest deposit is
-/// `min_lift_m`.
-#[allow(clippy::too_many_arguments)]
-fn lift(
-    grid: &DesignGrid,
-    cells: &[u32],
-    values: &[f32],
-    config: &ThicknessConfig,
-    target: f64,
-    near_m: f64,
-    deepest_m: f64,
-    min_lift_m: f64,
-) -> f64 {
-    let reach = (config.correction_reach_m / grid.cell_size_m()).floor() as isize;
-    if reach <= 0 {
-        return target - near_m;
-    }
-    // The observed cells the spray reaches: the region's and those within `reach` of them.
+/// The observed cells (value, area) a correction of `cells` reaches: the region's own and
+/// those within `reach` cells of them.
+fn reached_values(grid: &DesignGrid, cells: &[u32], values: &[f32], reach: isize) -> Vec<(f64, f64)> {
     let (cols, rows) = (grid.cols() as isize, grid.rows() as isize);
     let mut reached = vec![false; grid.len()];
-    let mut covered: Vec<(f64, f64)> = Vec::new();
-    let mut take = |j: usize, reached: &mut [bool]| {
-        if !reached[j] {
-            reached[j] = true;
-            if grid.is_on_design(j) && values[j].is_finite() {
-                covered.push((f64::from(values[j]), grid.cell_area_m2(j)));
-            }
-        }
-    };
+    let mut out = Vec::new();
     for &i in cells {
         let (c, r) = ((i as usize % grid.cols()) as isize, (i as usize / grid.cols()) as isize);
         for dr in -reach..=reach {
             for dc in -reach..=reach {
                 let (nc, nr) = (c + dc, r + dr);
-                if dc * dc + dr * dr <= reach * reach && nc >= 0 && nr >= 0 && nc < cols && nr < rows {
-                    take((nr * cols + nc) as usize, &mut reached);
+                if dc * dc + dr * dr > reach * reach || nc < 0 || nr < 0 || nc >= cols || nr >= rows {
+                    continue;
+                }
+                let j = (nr * cols + nc) as usize;
+                if !reached[j] {
+                    reached[j] = true;
+                    if grid.is_on_design(j) && values[j].is_finite() {
+                        out.push((f64::from(values[j]), grid.cell_area_m2(j)));
+                    }
                 }
             }
         }
     }
+    out
+}
+
+/// The lift in `[from_m, to_m]` (0.1 mm steps) that leaves the most of `reached` (value,
+/// area) within the thresholds, as [`Region::lift_m`] describes; 0 if none beats not
+/// spraying.
+fn best_lift(reached: &[(f64, f64)], config: &ThicknessConfig, from_m: f64, to_m: f64) -> f64 {
     let within = |lift: f64| -> f64 {
         let (low, high) = (config.low_m, config.high_m - 0.2 * lift);
-        covered.iter().filter(|(v, _)| (low..=high).contains(&(v + lift))).map(|(_, a)| a).sum()
+        reached.iter().filter(|(v, _)| (low..=high).contains(&(v + lift))).map(|(_, a)| a).sum()
     };
-    // The lifts the nozzle can deposit, from its thinnest up, in 0.1 mm steps.
     const STEP_M: f64 = 1e-4;
-    let steps = ((target - deepest_m - min_lift_m) / STEP_M).ceil().max(0.0) as usize;
-    let lifts: Vec<f64> = (0..=steps).map(|k| min_lift_m + k as f64 * STEP_M).collect();
+    let steps = ((to_m - from_m) / STEP_M).ceil().max(0.0) as usize;
+    let lifts: Vec<f64> = (0..=steps).map(|k| from_m + k as f64 * STEP_M).collect();
     let scores: Vec<f64> = lifts.iter().map(|&l| within(l)).collect();
     let best = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     // Ties within a square millimetre.
@@ -487,7 +476,12 @@ fn regions(
             };
             let mut actionable = geometry.area_m2 >= config.min_region_area_m2;
             let lift_m = if actionable && class == ThicknessClass::TooLittle {
-                let l = lift(grid, &cells, values, config, target, near, extreme, thinnest_m);
+                let reach = (config.correction_reach_m / grid.cell_size_m()).floor() as isize;
+                let l = if reach > 0 {
+                    best_lift(&reached_values(grid, &cells, values, reach), config, thinnest_m, target - extreme)
+                } else {
+                    target - near
+                };
                 actionable = l > 0.0;
                 l
             } else {
