@@ -188,6 +188,10 @@ pub struct Cell {
     pub base_from_panel: Isometry3<f64>,
     /// Panel extent along x and y, metres.
     pub size_m: [f64; 2],
+    /// Per mould cell, the cosine between the design's thickness direction and the vertical
+    /// ([`sim::design::DesignModel::thickness_cosines`]): what the true thickness is scored
+    /// along. Computed once; the mould does not change.
+    pub thickness_cosines: Vec<f32>,
     scenario: Scenario,
     thermal_start_c: f64,
 }
@@ -261,6 +265,7 @@ impl Cell {
             Vector3::new(size_m[0] + 0.2, size_m[1] + 0.2, 0.1),
         );
         obstacles.add_box("floor", Isometry3::translation(0.0, 0.0, -0.05), Vector3::new(6.0, 6.0, 0.1));
+        let thickness_cosines = scenario.design.model().thickness_cosines(material.mould());
         Ok(Self {
             robot,
             errors,
@@ -275,6 +280,7 @@ impl Cell {
             clock_s: 0.0,
             base_from_panel,
             size_m,
+            thickness_cosines,
             scenario: scenario.clone(),
             thermal_start_c,
         })

@@ -538,8 +538,7 @@ fn score(
             station.fuse_uncalibrated(step, data)?.map(|f| metrics::thickness_error(&f, &truth));
         let (layers, design_m) = layers_of(scenario, step);
         let d = &scenario.design;
-        let cosines = d.model().thickness_cosines(cell.material.mould());
-        let within = metrics::fraction_within_tolerance(&cell.material, layers, &cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
+        let within = metrics::fraction_within_tolerance(&cell.material, layers, &cell.thickness_cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
         let iteration = report.thickness_checks(step).len();
         let name = format!("thickness_{}_{iteration}", step.name());
         if scenario.outputs.maps || scenario.outputs.clouds {

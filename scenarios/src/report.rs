@@ -410,7 +410,7 @@ impl Report {
                 .insert(score.sample_set.clone(), score.clone());
         }
         let d = &scenario.design;
-        let cosines = d.model().thickness_cosines(cell.material.mould());
+        let cosines = &cell.thickness_cosines;
         let density = |layer: Layer| scenario.material.layer(layer).density_kg_per_m3;
         for (step, layers, design_m, layer_m, layer) in [
             ("I", &[Layer::Gfrc][..], d.gfrc_thickness_m, d.gfrc_thickness_m, Layer::Gfrc),
@@ -418,8 +418,8 @@ impl Report {
         ] {
             let Some(summary) = self.thickness.get_mut(step) else { continue };
             summary.fraction_within_tolerance =
-                metrics::fraction_within_tolerance(&cell.material, layers, &cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
-            let design_kg = metrics::design_volume_m3(&cell.material, &cosines, layer_m) * density(layer);
+                metrics::fraction_within_tolerance(&cell.material, layers, cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
+            let design_kg = metrics::design_volume_m3(&cell.material, cosines, layer_m) * density(layer);
             let sprayed = self.sprayed_by_step.get(step).copied().unwrap_or(0.0);
             summary.material_used_over_design = sprayed / design_kg;
         }
