@@ -241,7 +241,7 @@ impl Mould {
         let kernel: Vec<f64> = (-reach..=reach).map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp()).collect();
         let norm: f64 = kernel.iter().sum();
         let kernel: Vec<f64> = kernel.iter().map(|w| w / norm).collect();
-        // One pass along a line of `n` values `step` apart, clamping at the ends.
+        // One pass along a line of `n` values read through `line`, clamping at the ends.
         let blur = |line: &dyn Fn(usize) -> f32, n: usize, out: &mut [f32]| {
             for (i, o) in out.iter_mut().enumerate() {
                 let v: f64 = kernel
