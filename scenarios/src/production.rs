@@ -297,6 +297,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
                     accuracy_after: None,
                     accuracy_after_footprint: None,
                     images: views.iter().filter(|x| x.step == *step).count(),
+                    confusion: v.confusion.clone(),
                 });
             }
         }
@@ -576,9 +577,9 @@ fn score(
                 .to_image(&scan.shots[*view].acquisition.truth.cell_id)
                 .context("projecting the professional's labels into the view")?;
             let smoothed = gfs::postprocess::labels_from_probability(&map.p_desired_filtered);
-            let score = |labels: &[u8]| metrics::balanced_accuracy(&truth, labels).map(|(a, _)| a);
-            if let (Some(b), Some(a), Some(f)) = (score(&map.label.data), score(&smoothed.data), score(&map.label_filtered.data)) {
-                report.push_classification(checked, sample_set, [b, a, f]);
+            let score = |labels: &[u8]| metrics::balanced_accuracy(&truth, labels);
+            if let (Some((b, confusion)), Some((a, _)), Some((f, _))) = (score(&map.label.data), score(&smoothed.data), score(&map.label_filtered.data)) {
+                report.push_classification(checked, sample_set, [b, a, f], confusion);
             }
         }
     }

@@ -7,7 +7,8 @@
 //! - `classification.<step>.<sample set>` for classifiers I, II, IV and the sample sets
 //!   `manual_flat_validation`, `robotic_flat`, `robotic_irregular`: `accuracy_before` and
 //!   `accuracy_after` the bilateral filter and `accuracy_after_footprint` the footprint
-//!   filter too (mean per-class recall), `images`;
+//!   filter too (mean per-class recall), `images`, `confusion` (pixel counts before
+//!   post-processing, truth desired / undesired by row);
 //! - `commissioning.depth_compensation` and `commissioning.hand_eye` (per camera, when
 //!   calibrated) and, per thickness check, `error_uncalibrated` next to `error` (with
 //!   `commissioning.compare_uncalibrated`);
@@ -20,6 +21,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use gfs::deposition::{DepositionRelation, TestPass};
+use gfs::metrics::ConfusionMatrix;
 use gfs::steps::{CheckedStep, ProductionStep};
 use gfs::thickness::ClassAreas;
 use gfs::workflow::{Decision, Instruction};
@@ -84,6 +86,10 @@ pub struct ClassificationScore {
     pub accuracy_after_footprint: Option<f64>,
     /// Images scored.
     pub images: usize,
+    /// Pixels before post-processing, summed over the images: truth (row: desired,
+    /// undesired) by prediction. Shows which class the errors fall in and how much of the
+    /// set the professional judged undesired.
+    pub confusion: ConfusionMatrix,
 }
 
 /// The commissioning's results.
@@ -352,8 +358,9 @@ impl Report {
     }
 
     /// Adds one view's classification scores (before post-processing, after the bilateral
-    /// filter, after the footprint filter too), averaging over views.
-    pub fn push_classification(&mut self, step: CheckedStep, sample_set: &str, [before, after, footprint]: [f64; 3]) {
+    /// filter, after the footprint filter too), averaging over views, and its confusion
+    /// matrix before post-processing, summing over views.
+    pub fn push_classification(&mut self, step: CheckedStep, sample_set: &str, [before, after, footprint]: [f64; 3], confusion: ConfusionMatrix) {
         self.add_classification(&ClassificationScore {
             step: step.name().to_owned(),
             sample_set: sample_set.to_owned(),
@@ -361,6 +368,7 @@ impl Report {
             accuracy_after: Some(after),
             accuracy_after_footprint: Some(footprint),
             images: 1,
+            confusion,
         });
     }
 
@@ -377,6 +385,11 @@ impl Report {
         entry.accuracy_before = mean(entry.accuracy_before, score.accuracy_before);
         entry.accuracy_after = entry.accuracy_after.zip(score.accuracy_after).map(|(a, b)| mean(a, b));
         entry.accuracy_after_footprint = entry.accuracy_after_footprint.zip(score.accuracy_after_footprint).map(|(a, b)| mean(a, b));
+        if entry.images > 0 {
+            for (a, b) in entry.confusion.counts.iter_mut().zip(&score.confusion.counts) {
+                *a += b;
+            }
+        }
         entry.images += score.images;
     }
 
