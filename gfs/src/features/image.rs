@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use super::areal::{AREAL_COUNT, AREAL_NAMES, ArealFeatures, smallest_eigenvector};
 use super::integral::Window;
 use super::neighbourhood::{Method, MomentTables, RadiusSearch, WindowMoments, WindowScale, moments_of};
-use super::profile::{PROFILE_COUNT, PROFILE_NAMES, PlaneProfile};
+use super::profile::{PROFILE_COUNT, PROFILE_NAMES, FormProfile};
 use super::reflectance::{REFLECTANCE_COUNT, REFLECTANCE_NAMES, ReflectanceTables};
 use crate::camera::Intrinsics;
 use crate::cloud::OrganizedCloud;
@@ -269,7 +269,7 @@ impl Context<'_> {
     fn window_profile(&self, centre: [f64; 3], window: Window, plane: Plane, stride: usize, radius_m: f64) -> [f64; PROFILE_COUNT] {
         let r2 = radius_m * radius_m;
         let inside = |q: [f64; 3]| (q[0] - centre[0]).powi(2) + (q[1] - centre[1]).powi(2) + (q[2] - centre[2]).powi(2) <= r2;
-        let mut profile = PlaneProfile::new(plane.0, plane.1);
+        let mut profile = FormProfile::new(plane.0, plane.1);
         let mut y = window.y0;
         while y < window.y1 {
             // The window's part of the row; each sample is paired with its right-hand
@@ -410,7 +410,7 @@ impl Context<'_> {
                 search.within(&p, radius_m, ids);
                 let Some(moments) = moments_of(self.points, ids, p) else { continue };
                 let Some(plane) = self.areal(i, &moments, &mut out[..AREAL_COUNT]) else { continue };
-                let mut profile = PlaneProfile::new(plane.0, plane.1);
+                let mut profile = FormProfile::new(plane.0, plane.1);
                 for &j in ids.iter() {
                     let q = self.points[j];
                     profile.add_point(q);

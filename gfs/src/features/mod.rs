@@ -1,8 +1,8 @@
 //! Local surface features of a scan, per pixel (organized) or per point (unorganized).
 //!
 //! - [`areal`]: covariance eigenvalue features (Weinmann et al. 2015), covariance / (N − 1).
-//! - [`profile`]: ISO 4287 roughness of the residual heights above the local plane (the
-//!   same code as `gfs roughness`).
+//! - [`profile`]: ISO 4287 roughness of the residual heights once the neighbourhood's
+//!   second-order form is removed (the same moments as `gfs roughness`).
 //! - [`reflectance`]: statistics of the reflectance image in the radius' pixel window.
 //! - [`neighbourhood`]: exact (kiddo radius search) and fast (summed-area windows).
 //! - [`image`]: all of them per pixel of an organized scan, at several radii in one call.

@@ -49,10 +49,11 @@ fn tilted_plane_has_zero_roughness_and_its_normal() {
 }
 
 #[test]
-fn sphere_cap_residuals_are_uniform_in_height() {
+fn the_form_of_a_sphere_cap_is_not_roughness() {
     // Sphere of radius R facing the camera, ball radius r: the heights above the fitted
-    // plane are ρ²/(2R) for ρ uniform over the disc, so uniform over [0, r²/2R]:
-    // Rq = (r²/2R)/√12, Ra = (r²/2R)/4, Rsk = 0, Rku = 1.8.
+    // plane are ρ²/(2R) + ρ⁴/(8R³) + …, uniform over [0, r²/2R] to first order (Rq
+    // (r²/2R)/√12 = 0.21 mm here, as much as a rough finish). The second-order form takes
+    // the ρ² term; what is left is the quartic's residual, microns.
     let big_r = 0.1;
     let r = 0.012;
     let f = features(
@@ -63,12 +64,11 @@ fn sphere_cap_residuals_are_uniform_in_height() {
         r,
         Method::Exact,
     );
-    let span = r * r / (2.0 * big_r);
-    let (rq, ra, rsk, rku) = (at(&f, 80, 60, "rq"), at(&f, 80, 60, "ra"), at(&f, 80, 60, "rsk"), at(&f, 80, 60, "rku"));
-    eprintln!("sphere cap: Rq {rq:.4e} (expect {:.4e}), Ra {ra:.4e} (expect {:.4e}), Rsk {rsk:.3}, Rku {rku:.3}", span / 12f64.sqrt(), span / 4.0);
-    assert!((rq / (span / 12f64.sqrt()) - 1.0).abs() < 0.03);
-    assert!((ra / (span / 4.0) - 1.0).abs() < 0.03);
-    assert!(rsk.abs() < 0.1 && (rku - 1.8).abs() < 0.1);
+    let above_plane = r * r / (2.0 * big_r) / 12f64.sqrt();
+    let quartic = r.powi(4) / (8.0 * big_r.powi(3));
+    let rq = at(&f, 80, 60, "rq");
+    eprintln!("sphere cap: Rq {rq:.3e} after form removal (above the plane {above_plane:.3e}, quartic term {quartic:.3e})");
+    assert!(rq < quartic, "Rq {rq:.3e}");
     assert!(at(&f, 80, 60, "planarity") > 0.95 && at(&f, 80, 60, "scattering") < 0.01);
 }
 
