@@ -163,10 +163,20 @@ pub struct JudgementConfig {
 }
 
 impl Default for JudgementConfig {
-    /// Assumptions: a 1 cm window, borders jittered by 15 % in badness over 1.5 cm.
+    /// Assumptions: a 2 cm window, borders jittered by 15 % in badness over 1.5 cm.
+    ///
+    /// The window is the scale at which the professional marks an area desired or not. A
+    /// person annotating a scan paints areas, not the millimetre around each lump; the
+    /// source study's classifiers did best at a 15 mm feature radius, the scale at which its
+    /// labels were coherent. A 1 cm window (the value before) labelled the gaps between a
+    /// lumpy patch's lumps desired, which no 15 mm feature can separate: classifier I then
+    /// reached 74 % on the manual validation against the study's 85 %; with 2 cm, 83.5 %
+    /// (`classifier_transfer.toml`, seed 21). A 3 cm window gives 85 %, but its labels
+    /// mark the side ridges of every trowel pass, so the re-trowelled robotic panels
+    /// never pass step IV (quickstart stops after five re-trowels).
     fn default() -> Self {
         Self {
-            radius_m: 0.005,
+            radius_m: 0.010,
             noise_amplitude: 0.15,
             noise_scale_m: 0.015,
             ignore_band: 0.0,
