@@ -1,8 +1,9 @@
 //! Classifier transfer (the analogue of the study's Table 5), step I only: classifiers trained on
 //! manual flat samples score best on their own held-out pixels and lose accuracy on the
 //! robot-sprayed panels. The study's further ordering, robotic flat above robotic irregular,
-//! is not asserted: the simulator does not reproduce it reliably (classifier I 0.580 flat vs
-//! 0.582 irregular in one run of this test; README, Limitations).
+//! is not asserted: the simulator does not reproduce it for I (0.642 flat vs 0.730 irregular
+//! in the shipped scenario: the robotic panels are 1-2 % undesired, a few small patches;
+//! README, Limitations).
 
 use spraycell_tests::{ci_size, load, run};
 
