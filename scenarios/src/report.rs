@@ -525,3 +525,22 @@ impl Report {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sets_confusion_is_the_sum_over_its_images_and_its_accuracy_the_mean() {
+        let mut report = Report::new(&Scenario::quickstart().expect("the built-in scenario"));
+        let first = ConfusionMatrix { n_classes: 2, counts: vec![90, 10, 1, 4] };
+        let second = ConfusionMatrix { n_classes: 2, counts: vec![50, 0, 5, 5] };
+        report.push_classification(CheckedStep::I, "robotic_flat", [0.8, 0.8, 0.7], first);
+        report.push_classification(CheckedStep::I, "robotic_flat", [0.7, 0.6, 0.5], second);
+        let score = &report.classification["I"]["robotic_flat"];
+        assert_eq!(score.images, 2);
+        assert_eq!(score.confusion.counts, vec![140, 10, 6, 9]);
+        assert!((score.accuracy_before - 0.75).abs() < 1e-12);
+        assert!((score.accuracy_after_footprint.expect("scored") - 0.6).abs() < 1e-12);
+    }
+}
