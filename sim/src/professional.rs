@@ -167,13 +167,14 @@ impl Default for JudgementConfig {
     ///
     /// The window is the scale at which the professional marks an area desired or not. A
     /// person annotating a scan paints areas, not the millimetre around each lump; the
-    /// source study's classifiers did best at a 15 mm feature radius, the scale at which its
-    /// labels were coherent. A 1 cm window (the value before) labelled the gaps between a
-    /// lumpy patch's lumps desired, which no 15 mm feature can separate: classifier I then
-    /// reached 74 % on the manual validation against the study's 85 %; with 2 cm, 83.5 %
-    /// (`classifier_transfer.toml`, seed 21). A 3 cm window gives 85 %, but its labels
-    /// mark the side ridges of every trowel pass, so the re-trowelled robotic panels
-    /// never pass step IV (quickstart stops after five re-trowels).
+    /// source study's classifiers did best at a 15 mm feature radius, presumably the scale
+    /// at which its labels were coherent. A 1 cm window (the value before) labelled the gaps
+    /// between a lumpy patch's lumps desired, which no 15 mm feature can separate:
+    /// classifier I then reached 74 % on the manual validation against the study's 85 %;
+    /// with 2 cm, 83.5 % (`classifier_transfer.toml`, seed 21). A 3 cm window gives 85 %,
+    /// and a classifier IV that finds the side ridges and stop marks each re-trowel leaves
+    /// anew: quickstart then stops after five re-trowels (with 2 cm it passes; see the
+    /// README's limitations for a seed that does not).
     fn default() -> Self {
         Self {
             radius_m: 0.010,
