@@ -1,9 +1,9 @@
 //! Classifier transfer (the analogue of the study's Table 5), step I only: classifiers trained on
-//! manual flat samples score best on their own held-out pixels and lose accuracy on the
-//! robot-sprayed panels. The study's further ordering, robotic flat above robotic irregular,
-//! is not asserted: the simulator does not reproduce it for I (0.642 flat vs 0.730 irregular
-//! in the shipped scenario: the robotic panels are 1-2 % undesired, a few small patches;
-//! README, Limitations).
+//! manual flat samples score best on their own held-out pixels, lose accuracy on the
+//! robot-sprayed panels, and land near the study's accuracies. The study's further
+//! ordering, robotic flat above robotic irregular, is not asserted: the simulator does not
+//! reproduce it for I (0.642 flat vs 0.730 irregular in the shipped scenario: the robotic
+//! panels are 1-2 % undesired, a few small patches; README, Limitations).
 
 use spraycell_tests::{ci_size, load, run};
 
@@ -22,4 +22,9 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels() {
     // Balanced accuracy of two classes: 0.5 is chance.
     assert!(manual > 0.6, "manual validation {manual:.3}");
     assert!(manual > flat && manual > irregular, "manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
+    // The study's baseline (15 mm, forest, no filtering): about 0.85 on manual flat
+    // validation, about 0.75 on robotic irregular. "Near" here: within 7 and 8 points (this
+    // reduced run: 0.836 and 0.717).
+    assert!((manual - 0.85).abs() <= 0.07, "manual validation {manual:.3}, the study about 0.85");
+    assert!((irregular - 0.75).abs() <= 0.08, "robotic irregular {irregular:.3}, the study about 0.75");
 }
