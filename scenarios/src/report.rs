@@ -379,16 +379,18 @@ impl Report {
             .entry(score.step.clone())
             .or_default()
             .entry(score.sample_set.clone())
-            .or_insert_with(|| ClassificationScore { images: 0, ..score.clone() });
+            .or_insert_with(|| ClassificationScore {
+                images: 0,
+                confusion: ConfusionMatrix { n_classes: score.confusion.n_classes, counts: vec![0; score.confusion.counts.len()] },
+                ..score.clone()
+            });
         let (n, m) = (entry.images as f64, score.images as f64);
         let mean = |a: f64, b: f64| (a * n + b * m) / (n + m);
         entry.accuracy_before = mean(entry.accuracy_before, score.accuracy_before);
         entry.accuracy_after = entry.accuracy_after.zip(score.accuracy_after).map(|(a, b)| mean(a, b));
         entry.accuracy_after_footprint = entry.accuracy_after_footprint.zip(score.accuracy_after_footprint).map(|(a, b)| mean(a, b));
-        if entry.images > 0 {
-            for (a, b) in entry.confusion.counts.iter_mut().zip(&score.confusion.counts) {
-                *a += b;
-            }
+        for (a, b) in entry.confusion.counts.iter_mut().zip(&score.confusion.counts) {
+            *a += b;
         }
         entry.images += score.images;
     }
