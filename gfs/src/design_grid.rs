@@ -224,6 +224,30 @@ impl DesignGrid {
         self.areas_m2.get(index).is_some_and(|&a| a > 0.0)
     }
 
+    /// Per cell: whether it lies on the design and at least `margin_m` (measured in the
+    /// grid plane, cell centre to cell centre) from every cell off the design and from
+    /// the grid's border, i.e. whether a neighbourhood of radius `margin_m` around it lies
+    /// on the part.
+    pub fn interior(&self, margin_m: f64) -> Vec<bool> {
+        let reach = (margin_m / self.cell_size_m).ceil().max(0.0) as isize;
+        let (cols, rows) = (self.cols as isize, self.rows as isize);
+        let r2 = margin_m * margin_m;
+        let offsets: Vec<(isize, isize)> = (-reach..=reach)
+            .flat_map(|dy| (-reach..=reach).map(move |dx| (dx, dy)))
+            .filter(|&(dx, dy)| ((dx * dx + dy * dy) as f64) * self.cell_size_m * self.cell_size_m <= r2)
+            .collect();
+        (0..self.len())
+            .map(|i| {
+                let (x, y) = ((i % self.cols) as isize, (i / self.cols) as isize);
+                self.is_on_design(i)
+                    && offsets.iter().all(|&(dx, dy)| {
+                        let (xx, yy) = (x + dx, y + dy);
+                        (0..cols).contains(&xx) && (0..rows).contains(&yy) && self.is_on_design((yy * cols + xx) as usize)
+                    })
+            })
+            .collect()
+    }
+
     /// Number of cells on the design surface.
     pub fn cells_on_design(&self) -> usize {
         self.cells.iter().filter(|c| c.is_some()).count()
@@ -355,6 +379,25 @@ mod tests {
         }
         // Within 0.05 mm of the exact distance for points within 10 mm of the surface.
         assert!(worst < 5e-5, "worst grid vs mesh difference {worst} m");
+    }
+
+    #[test]
+    fn the_interior_leaves_out_a_band_of_the_margin_along_the_outline() {
+        let mesh = panel(3, 1.0, |_, _| 0.0);
+        let grid = DesignGrid::new(&mesh, 0.01).expect("grid");
+        let all = grid.interior(0.0);
+        assert_eq!(all.iter().filter(|&&b| b).count(), grid.cells_on_design());
+        let interior = grid.interior(0.03);
+        let (cols, rows) = (grid.cols(), grid.rows());
+        let row = rows / 2;
+        // Along a middle row: out within 3 cells of the border, in from the fourth.
+        let along: Vec<bool> = (0..cols).map(|c| interior[row * cols + c]).collect();
+        let first = along.iter().position(|&b| b).expect("an interior");
+        let last = along.iter().rposition(|&b| b).expect("an interior");
+        assert_eq!((first, cols - 1 - last), (3, 3), "{cols} columns");
+        assert!(along[first..=last].iter().all(|&b| b));
+        let lost = grid.cells_on_design() - interior.iter().filter(|&&b| b).count();
+        assert_eq!(lost, cols * rows - (cols - 6) * (rows - 6));
     }
 
     #[test]

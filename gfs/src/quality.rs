@@ -17,6 +17,10 @@ pub struct QualityOptions {
     pub bilateral_sigma_p: f64,
     /// Tool footprint (m²): smaller patches are removed.
     pub footprint_m2: f64,
+    /// On a wet surface, the incidence below which pixels are not classified (their
+    /// neighbourhood is seen near-orthogonally, where the glint is; another view covers
+    /// them). `None` on a dry surface.
+    pub wet_min_incidence_rad: Option<f64>,
 }
 
 impl Default for QualityOptions {
@@ -25,7 +29,7 @@ impl Default for QualityOptions {
         // the cell's tool sets it. The bilateral filter's 6 px (about 5 mm at 0.4 m) was
         // chosen on the simulated quickstart panel (robotic flat, classifier I): 2 px gained
         // 0.2 points of accuracy, 6 px 1.2, 15 px lost 0.9 (the study reports 3–5 points).
-        Self { bilateral_sigma_px: 6.0, bilateral_sigma_p: 0.25, footprint_m2: 2.5e-3 }
+        Self { bilateral_sigma_px: 6.0, bilateral_sigma_p: 0.25, footprint_m2: 2.5e-3, wet_min_incidence_rad: None }
     }
 }
 
@@ -113,9 +117,13 @@ pub fn postprocess(
 }
 
 /// The whole check of one scan with a trained model: features at the model's radius
-/// and method, probabilities, filters.
+/// and method (on a wet surface without the near-orthogonal pixels), probabilities,
+/// filters.
 pub fn check_surface(model: &SurfaceModel, scan: &SurfaceScan, options: &QualityOptions) -> Result<QualityMap, QualityError> {
-    let features = compute_features(scan, &[model.radius_m], model.method)?.remove(0);
+    let mut features = compute_features(scan, &[model.radius_m], model.method)?.remove(0);
+    if let Some(incidence) = options.wet_min_incidence_rad {
+        features.reject_near_orthogonal(scan, incidence)?;
+    }
     let p = predict_probabilities(model, &features)?;
     postprocess(p, scan, options)
 }

@@ -54,15 +54,15 @@ pub struct SurfaceAreas {
     pub desired_m2: f64,
     /// Undesired.
     pub undesired_m2: f64,
-    /// On the design but seen by no labelled pixel.
+    /// Judged (on the design, inside the edge band) but seen by no labelled pixel.
     pub unobserved_m2: f64,
 }
 
 /// The surface quality of the part on the design grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SurfaceMap {
-    /// Per design cell: [`UNOBSERVED`], [`DESIRED`] or [`UNDESIRED`] (off-design cells are
-    /// [`UNOBSERVED`]).
+    /// Per design cell: [`UNOBSERVED`], [`DESIRED`] or [`UNDESIRED`] (off-design cells and
+    /// the edge band are [`UNOBSERVED`]).
     pub label: Vec<u8>,
     /// Connected undesired areas.
     pub regions: Vec<SurfaceRegion>,
@@ -87,11 +87,18 @@ impl SurfaceMap {
 /// Projects the filtered labels of each view onto `grid` and extracts the undesired regions;
 /// regions smaller than `footprint_m2` are not actionable. Ties between desired and
 /// undesired votes count as undesired (a second look is cheaper than a defect).
+///
+/// Only cells at least `edge_margin_m` inside the part's outline are judged (the features'
+/// radius: closer to the edge a pixel's neighbourhood takes in the drop past the edge,
+/// which reads as roughness whatever the surface); the band along the outline is left out
+/// of the map, its labels and its areas, like cells off the design.
 pub fn project(
     grid: &DesignGrid,
     views: &[(&GeoView, &QualityMap)],
     footprint_m2: f64,
+    edge_margin_m: f64,
 ) -> Result<SurfaceMap, SurfaceMapError> {
+    let judged = grid.interior(edge_margin_m);
     let mut votes = vec![[0u32; 2]; grid.len()];
     for (index, (view, map)) in views.iter().enumerate() {
         let labels = &map.label_filtered;
@@ -113,7 +120,7 @@ pub fn project(
             if !p.x.is_finite() {
                 continue;
             }
-            if let Some((cell, _)) = grid.locate(&p.cast::<f64>()) {
+            if let Some((cell, _)) = grid.locate(&p.cast::<f64>()).filter(|&(cell, _)| judged[cell]) {
                 votes[cell][slot] += 1;
             }
         }
@@ -128,7 +135,7 @@ pub fn project(
         .collect();
     let mut areas = SurfaceAreas::default();
     for (i, &l) in label.iter().enumerate() {
-        if !grid.is_on_design(i) {
+        if !judged[i] {
             continue;
         }
         let a = grid.cell_area_m2(i);

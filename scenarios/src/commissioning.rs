@@ -645,12 +645,14 @@ pub fn manual_view(
         sensor_temperature_c: thermal.sensor_temperature_c,
     };
     let data = cell_data(&shot, &camera.camera_id)?;
-    let features = features_of(camera, &data, scenario.classifiers.radius_m)?;
+    let features = features_of(camera, &data, scenario.classifiers.radius_m, scenario.gfs.wet_min_incidence_rad())?;
     Ok(LabelledView { step: checked_step(sample.step), features, labels })
 }
 
-/// The GFS's features of one camera view at `radius_m`.
-pub fn features_of(camera: &CameraModel, data: &CellData, radius_m: f64) -> Result<FeatureImage> {
+/// The GFS's features of one camera view at `radius_m`, without the pixels seen within
+/// `wet_min_incidence_rad` of orthogonal when that is given (as the surface check on a
+/// wet surface leaves them out).
+pub fn features_of(camera: &CameraModel, data: &CellData, radius_m: f64, wet_min_incidence_rad: Option<f64>) -> Result<FeatureImage> {
     let averaged = gfs::acquisition::acquire(&data.frames, &data.intrinsics, &AcquisitionConfig::default())
         .context("averaging the frames")?;
     let base_from_tool0 = data.pose.base_from_tool0().context("the reported pose")?;
@@ -665,7 +667,11 @@ pub fn features_of(camera: &CameraModel, data: &CellData, radius_m: f64) -> Resu
         world_from_camera: Some(base_from_camera),
     };
     let mut images = compute_features(&scan, &[radius_m], Method::Fast).context("computing features")?;
-    images.pop().context("no feature image")
+    let mut features = images.pop().context("no feature image")?;
+    if let Some(incidence) = wet_min_incidence_rad {
+        features.reject_near_orthogonal(&scan, incidence).context("rejecting near-orthogonal pixels")?;
+    }
+    Ok(features)
 }
 
 /// Trains one classifier per checked step from labelled views.

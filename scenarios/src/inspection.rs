@@ -263,7 +263,7 @@ impl GfsStation {
             }
             let pairs: Vec<(&GeoView, &QualityMap)> =
                 out.quality_maps.iter().map(|(i, m)| (&views[*i], m)).collect();
-            let map = surface_map::project(&self.design(step).grid, &pairs, self.quality.footprint_m2)
+            let map = surface_map::project(&self.design(step).grid, &pairs, self.quality.footprint_m2, model.radius_m)
                 .context("projecting the surface quality onto the part")?;
             out.surface = Some(map);
             out.surface_wall_s = start.elapsed().as_secs_f64();

@@ -337,6 +337,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
         quality: QualityOptions {
             footprint_m2: footprint,
             bilateral_sigma_px: scenario.gfs.bilateral_sigma_px,
+            wet_min_incidence_rad: scenario.gfs.wet_min_incidence_rad(),
             ..QualityOptions::default()
         },
     };

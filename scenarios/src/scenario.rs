@@ -494,7 +494,8 @@ impl Default for CommissioningSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GfsSpec {
-    /// Reject near-orthogonal observations when the surface is wet.
+    /// Reject near-orthogonal observations when the surface is wet: in the thickness
+    /// fusion and in the surface check (training views included).
     pub wet_rejection: bool,
     /// Incidence below which wet observations are rejected, degrees (study: about 10).
     pub wet_min_incidence_deg: f64,
@@ -504,6 +505,14 @@ pub struct GfsSpec {
     pub bilateral_sigma_px: f64,
     /// The decision logic's limits.
     pub workflow: gfs::workflow::WorkflowConfig,
+}
+
+impl GfsSpec {
+    /// The incidence below which wet observations are rejected, radians; `None` without
+    /// the rejection.
+    pub fn wet_min_incidence_rad(&self) -> Option<f64> {
+        self.wet_rejection.then(|| self.wet_min_incidence_deg.to_radians())
+    }
 }
 
 impl Default for GfsSpec {

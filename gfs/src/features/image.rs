@@ -85,6 +85,54 @@ impl FeatureImage {
         let k = self.channels();
         &self.data[i * k..(i + 1) * k]
     }
+
+    /// The cosine of the incidence per pixel: of the angle between the pixel's viewing ray
+    /// and its neighbourhood's normal (the `nx, ny, nz` channels, in the frame `scan`
+    /// says); NaN where the pixel has no features or no point.
+    pub fn cos_incidence(&self, scan: &SurfaceScan) -> Result<Image<f32>, FeatureError> {
+        let channel = |name: &str| self.names.iter().position(|n| n == name).ok_or(FeatureError::MissingChannel(name.to_string()));
+        let normal = [channel("nx")?, channel("ny")?, channel("nz")?];
+        let points = &scan.cloud_in_camera.points;
+        if points.len() != self.width * self.height {
+            return Err(FeatureError::ScanMismatch {
+                features: (self.width, self.height),
+                cloud: (scan.cloud_in_camera.width, scan.cloud_in_camera.height),
+            });
+        }
+        // Normals into the camera frame, where the viewing ray is the point itself.
+        let camera_from_normals = scan.world_from_camera.map_or(nalgebra::UnitQuaternion::identity(), |t| t.rotation.inverse());
+        let data = self
+            .data
+            .par_chunks(self.channels())
+            .zip(points.par_iter())
+            .map(|(f, p)| {
+                let n = camera_from_normals * nalgebra::Vector3::new(f[normal[0]], f[normal[1]], f[normal[2]]).cast::<f64>();
+                let ray = nalgebra::Vector3::new(p.x, p.y, p.z).cast::<f64>();
+                (n.dot(&ray).abs() / (n.norm() * ray.norm())) as f32
+            })
+            .collect();
+        Ok(Image { width: self.width, height: self.height, data })
+    }
+
+    /// Clears (sets to NaN) every pixel whose neighbourhood the camera sees within
+    /// `min_incidence_rad` of orthogonal ([`Self::cos_incidence`]). Wet concrete returns
+    /// specular glints there, which raise the reflectance statistics of a sound surface as
+    /// a defect's texture would (DESIGN.md, "Wet concrete": drop near-orthogonal
+    /// observations). Returns how many pixels were cleared.
+    pub fn reject_near_orthogonal(&mut self, scan: &SurfaceScan, min_incidence_rad: f64) -> Result<usize, FeatureError> {
+        let cos = self.cos_incidence(scan)?;
+        let cos_limit = min_incidence_rad.cos() as f32;
+        let k = self.channels();
+        let mut cleared = 0;
+        for (f, &c) in self.data.chunks_mut(k).zip(&cos.data) {
+            // NaN (no features or no point) compares false: left alone.
+            if c > cos_limit {
+                f.fill(f32::NAN);
+                cleared += 1;
+            }
+        }
+        Ok(cleared)
+    }
 }
 
 /// Why features cannot be computed.
@@ -103,6 +151,17 @@ pub enum FeatureError {
     /// No valid point.
     #[error("the scan has no valid point")]
     NoValidPoints,
+    /// A feature image and a scan of different sizes.
+    #[error("the feature image is {features:?} pixels (width, height), the scan's cloud {cloud:?}")]
+    ScanMismatch {
+        /// The feature image's size.
+        features: (usize, usize),
+        /// The cloud's size.
+        cloud: (usize, usize),
+    },
+    /// A feature image without a channel that an operation needs.
+    #[error("the feature image has no channel {0:?}")]
+    MissingChannel(String),
     /// A radius is not a positive finite number.
     #[error("search radius {radius_m} m is not a positive finite number")]
     BadRadius {

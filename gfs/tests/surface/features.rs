@@ -143,3 +143,32 @@ fn radii_outside_the_image_scale_are_errors() {
     assert!(above.to_string().contains("larger than the image"), "{above}");
     assert!(compute_features(&scan, &[f64::NAN], Method::Exact).is_err());
 }
+
+#[test]
+fn near_orthogonal_pixels_of_a_plane_are_those_within_the_angle_of_its_foot() {
+    // A fronto-parallel plane at 0.5 m: a pixel's incidence is the angle of its ray off
+    // the optical axis, tan θ = ρ / f in pixels from the centre (f = 500 px). With a
+    // 10° limit the pixels within 500 tan 10° = 88 px of the centre go; those at 5° and
+    // 15° are kept and cleared as that says.
+    let k = intrinsics(320, 240, 500.0);
+    let cloud = render(&k, |_, _| 0.5);
+    let reflectance = uniform_reflectance(&k, 0.4);
+    let scan = SurfaceScan { cloud_in_camera: &cloud, reflectance: &reflectance, intrinsics: &k, world_from_camera: None };
+    let mut f = compute_features(&scan, &[0.01], Method::Fast).expect("valid scan").remove(0);
+    let cos = f.cos_incidence(&scan).expect("same scan");
+    let (cx, cy) = (k.cx.round() as usize, k.cy.round() as usize);
+    let width = f.width;
+    let pixel_at = |deg: f64| cy * width + cx + (500.0 * deg.to_radians().tan()).round() as usize;
+    for deg in [5.0f64, 15.0] {
+        let angle = f64::from(cos.data[pixel_at(deg)]).acos().to_degrees();
+        assert!((angle - deg).abs() < 0.1, "incidence {angle}° at the pixel {deg}° off axis");
+    }
+    let valid_before = f.data.chunks(f.channels()).filter(|p| p.iter().all(|v| v.is_finite())).count();
+    let cleared = f.reject_near_orthogonal(&scan, 10f64.to_radians()).expect("same scan");
+    let expected = std::f64::consts::PI * (500.0 * 10f64.to_radians().tan()).powi(2);
+    assert!((cleared as f64 - expected).abs() < 0.02 * expected, "{cleared} pixels cleared, disc of {expected:.0}");
+    assert!(f.pixel(pixel_at(5.0)).iter().all(|v| v.is_nan()));
+    assert!(f.pixel(pixel_at(15.0)).iter().all(|v| v.is_finite()));
+    let valid_after = f.data.chunks(f.channels()).filter(|p| p.iter().all(|v| v.is_finite())).count();
+    assert_eq!(valid_before - valid_after, cleared);
+}
