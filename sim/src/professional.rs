@@ -171,10 +171,10 @@ impl Default for JudgementConfig {
     /// at which its labels were coherent. A 1 cm window (the value before) labelled the gaps
     /// between a lumpy patch's lumps desired, which no 15 mm feature can separate:
     /// classifier I then reached 74 % on the manual validation against the study's 85 %;
-    /// with 2 cm, 83.5 % (`classifier_transfer.toml`, seed 21). A 3 cm window gives 85 %,
-    /// and a classifier IV that finds the side ridges and stop marks each re-trowel leaves
-    /// anew: quickstart then stops after five re-trowels (with 2 cm it passes; see the
-    /// README's limitations for a seed that does not).
+    /// with 2 cm, 84.7 % (`classifier_transfer.toml`, seed 21). A 3 cm window gives 85 %
+    /// (before the surface check's wet rejection), and a classifier IV that finds the side
+    /// ridges and stop marks each re-trowel leaves anew: quickstart then stops after five
+    /// re-trowels (with 2 cm step IV passes at its first check).
     fn default() -> Self {
         Self {
             radius_m: 0.010,
