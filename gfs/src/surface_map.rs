@@ -162,3 +162,64 @@ pub fn project(
         areas,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Point3;
+
+    use super::*;
+    use crate::design::test_meshes::panel;
+    use crate::image::Image;
+    use crate::postprocess::FootprintSummary;
+
+    #[test]
+    fn the_edge_band_is_not_judged() {
+        // A 0.2 m panel on a 5 mm grid seen by one "view" with one pixel on every cell's
+        // design point, labelled undesired within 10 mm of the outline (what a 15 mm
+        // neighbourhood that takes in the drop past the edge reads) and desired inside.
+        let grid = DesignGrid::new(&panel(3, 0.2, |_, _| 0.0), 0.005).expect("grid");
+        let (cols, rows) = (grid.cols(), grid.rows());
+        let points: Vec<Point3<f32>> = (0..grid.len())
+            .map(|i| grid.design_point(i).map_or(Point3::new(f32::NAN, f32::NAN, f32::NAN), |p| p.cast::<f32>()))
+            .collect();
+        let labels: Vec<u8> = (0..grid.len())
+            .map(|i| {
+                let (c, r) = (i % cols, i / cols);
+                let from_edge = c.min(r).min(cols - 1 - c).min(rows - 1 - r);
+                if from_edge < 2 { UNDESIRED } else { DESIRED }
+            })
+            .collect();
+        let n = grid.len();
+        let view = GeoView {
+            camera_id: "cam0".into(),
+            camera_origin_base: None,
+            organized: Some((cols, rows)),
+            points_base: points,
+            range_m: vec![0.4; n],
+            sigma_m: vec![1e-4; n],
+            cos_incidence: vec![1.0; n],
+            intensity: vec![1000.0; n],
+            reflectance: None,
+        };
+        let label = Image::new(cols, rows, labels).expect("image");
+        let p = Image::filled(cols, rows, 0.5f32);
+        let map = QualityMap {
+            p_desired: p.clone(),
+            p_desired_filtered: p,
+            label: label.clone(),
+            label_filtered: label,
+            footprint: FootprintSummary { undesired_removed: 0, desired_removed: 0 },
+        };
+        let footprint = 2.5e-3;
+        let judged_all = project(&grid, &[(&view, &map)], footprint, 0.0).expect("projects");
+        assert!(judged_all.desired_fraction() < 0.85, "{}", judged_all.desired_fraction());
+        assert!(judged_all.regions.iter().any(|r| r.actionable), "the edge ring is a region to work again");
+        let inside = project(&grid, &[(&view, &map)], footprint, 0.015).expect("projects");
+        assert_eq!(inside.desired_fraction(), 1.0);
+        assert!(inside.regions.is_empty());
+        // The band is out of the areas too, not counted as unobserved.
+        let judged_m2 = inside.areas.desired_m2 + inside.areas.undesired_m2 + inside.areas.unobserved_m2;
+        let interior = grid.interior(0.015).iter().filter(|&&b| b).count() as f64 * 0.005 * 0.005;
+        assert!((judged_m2 - interior).abs() < 1e-9 && inside.areas.unobserved_m2 == 0.0, "{judged_m2} vs {interior}");
+    }
+}
