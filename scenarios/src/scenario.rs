@@ -32,7 +32,7 @@
 //! kind = "feedback"             # feedback (the GFS decides) | naive (fixed passes)
 //! ```
 //!
-//! The full set of keys is documented on the types below and in `scenarios/README.md`.
+//! The full set of keys is documented on the types below (sweeps: `scenarios/README.md`).
 
 use std::path::{Path, PathBuf};
 
