@@ -88,7 +88,10 @@ impl FeatureImage {
 
     /// The cosine of the incidence per pixel: of the angle between the pixel's viewing ray
     /// and its neighbourhood's normal (the `nx, ny, nz` channels, in the frame `scan`
-    /// says); NaN where the pixel has no features or no point.
+    /// says); NaN where the pixel has no features or no point. The neighbourhood's normal,
+    /// not the pixel-scale one a [`crate::georef::GeoView`] carries: the features describe
+    /// the neighbourhood, and on a textured surface the pixel-scale normal scatters with the
+    /// texture (fusion, for its part, uses the design's normal).
     pub fn cos_incidence(&self, scan: &SurfaceScan) -> Result<Image<f32>, FeatureError> {
         let channel = |name: &str| self.names.iter().position(|n| n == name).ok_or(FeatureError::MissingChannel(name.to_string()));
         let normal = [channel("nx")?, channel("ny")?, channel("nz")?];
