@@ -17,7 +17,7 @@ use robots::{
     Robot, SegmentRole, Tool, Trajectory, TrajectoryBuilder, plan_raster, raster,
 };
 use sim::material::{Layer, MaterialState};
-use sim::tof::{Acquisition, Material, Rig, Scene, SceneObject, Shape, ThermalState};
+use sim::tof::{Acquisition, CameraMeta, Material, Rig, Scene, SceneObject, Shape, ThermalState};
 use sim::tool_path::TimedPose;
 
 use crate::scenario::{MouldKind, Scenario};
@@ -157,11 +157,23 @@ pub struct FlangeMove {
     pub reported_base_from_tool0: Isometry3<f64>,
 }
 
+/// What the simulator keeps of one shot once its frames went to the GFS: the driver's
+/// metadata and, for scoring only, which surface cell each pixel saw.
+#[derive(Debug, Clone)]
+pub struct ScannedView {
+    /// Index of the camera in the rig.
+    pub camera: usize,
+    /// What the driver reported (reported intrinsics; `pose` is the true pose).
+    pub meta: CameraMeta,
+    /// The ground truth's surface cell per pixel (`u32::MAX` where the ray hit no cell).
+    pub truth_cell_id: Vec<u32>,
+}
+
 /// A complete scan of the part.
 #[derive(Debug, Clone)]
 pub struct ScanOutcome {
-    /// Every camera at every pose.
-    pub shots: Vec<Shot>,
+    /// Every camera at every pose, in the order the shots were delivered.
+    pub views: Vec<ScannedView>,
     /// Robot and acquisition time, seconds.
     pub duration_s: f64,
     /// Number of poses.
@@ -555,12 +567,15 @@ impl Cell {
 
     /// Scans the part after `step`: moves to every scan pose (true robot), acquires with
     /// every camera (true camera poses, the surface as it is now) and records the pose the
-    /// controller reports. Advances the clock by the motion, settling and acquisition time.
-    pub fn scan(&mut self, step: ProductionStep) -> Result<ScanOutcome> {
+    /// controller reports. Each shot is handed to `deliver` as soon as it is taken, as a
+    /// camera driver streams its frames, so that a scan never holds more than one pose's
+    /// frames; the outcome keeps each shot's metadata and truth. Advances the clock by the
+    /// motion, settling and acquisition time.
+    pub fn scan(&mut self, step: ProductionStep, mut deliver: impl FnMut(Shot) -> Result<()>) -> Result<ScanOutcome> {
         let poses = self.scan_poses(step);
         let frames = self.scenario.scan.frames;
         let start = self.clock_s;
-        let mut shots = Vec::with_capacity(poses.len() * self.rig.cameras.len());
+        let mut views = Vec::with_capacity(poses.len() * self.rig.cameras.len());
         for base_from_tool0 in &poses {
             let FlangeMove { duration_s, true_base_from_tool0: true_tool0, reported_base_from_tool0: reported } =
                 self.move_flange_to(base_from_tool0).context("moving to a scan pose")?;
@@ -578,20 +593,25 @@ impl Cell {
                 .rig
                 .acquire(&scene, &true_tool0, frames, &thermal, seed)
                 .context("acquiring ToF frames")?;
-            for (camera, acquisition) in acquisitions.into_iter().enumerate() {
-                shots.push(Shot {
+            for (camera, mut acquisition) in acquisitions.into_iter().enumerate() {
+                views.push(ScannedView {
+                    camera,
+                    meta: acquisition.meta.clone(),
+                    truth_cell_id: std::mem::take(&mut acquisition.truth.cell_id),
+                });
+                deliver(Shot {
                     camera,
                     acquisition,
                     reported_base_from_tool0: reported,
                     sensor_temperature_c: temperature,
-                });
+                })?;
             }
             self.advance(frames as f64 / CAMERA_FPS)?;
         }
         Ok(ScanOutcome {
             duration_s: self.clock_s - start,
             poses: poses.len(),
-            shots,
+            views,
         })
     }
 

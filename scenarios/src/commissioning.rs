@@ -152,7 +152,7 @@ fn calibration_frame(
         reported_base_from_tool0,
         sensor_temperature_c: thermal.sensor_temperature_c,
     };
-    let data = cell_data(&shot, camera_id)?;
+    let data = cell_data(shot, camera_id)?;
     let averaged = gfs::acquisition::acquire(&data.frames, &data.intrinsics, &AcquisitionConfig::default())
         .context("averaging a calibration capture")?;
     Ok((data, averaged))
@@ -644,7 +644,7 @@ pub fn manual_view(
         reported_base_from_tool0: world_from_tool0,
         sensor_temperature_c: thermal.sensor_temperature_c,
     };
-    let data = cell_data(&shot, &camera.camera_id)?;
+    let data = cell_data(shot, &camera.camera_id)?;
     let features = features_of(camera, &data, scenario.classifiers.radius_m, scenario.gfs.wet_min_incidence_rad())?;
     Ok(LabelledView { step: checked_step(sample.step), features, labels })
 }

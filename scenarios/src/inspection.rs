@@ -10,7 +10,7 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use gfs::acquisition::{self, AcquisitionConfig};
+use gfs::acquisition::{self, AcquisitionConfig, AveragedFrame};
 use gfs::camera::{BrownConrady, Intrinsics};
 use gfs::cloud::OrganizedCloud;
 use gfs::deposition::DepositionRelation;
@@ -49,20 +49,21 @@ pub struct CellData {
 }
 
 /// Converts one simulated shot into what a real cell would deliver: frames, reported
-/// intrinsics and exposure, reported pose. The ground truth stays behind.
-pub fn cell_data(shot: &Shot, camera_id: &str) -> Result<CellData> {
-    let meta = &shot.acquisition.meta;
+/// intrinsics and exposure, reported pose. The ground truth stays behind; the frames move
+/// across without a copy.
+pub fn cell_data(shot: Shot, camera_id: &str) -> Result<CellData> {
+    let Shot { acquisition, reported_base_from_tool0, sensor_temperature_c, .. } = shot;
+    let meta = &acquisition.meta;
     let (w, h) = (meta.width as usize, meta.height as usize);
-    let image = |data: &[u16]| Image::new(w, h, data.to_vec()).context("a frame does not match its metadata size");
-    let frames = shot
-        .acquisition
+    let image = |data: Vec<u16>| Image::new(w, h, data).context("a frame does not match its metadata size");
+    let frames = acquisition
         .frames
-        .iter()
+        .into_iter()
         .map(|f| {
             RawFrame::new(
-                image(&f.depth_c16)?,
-                image(&f.intensity)?,
-                image(&f.confidence)?,
+                image(f.depth_c16)?,
+                image(f.intensity)?,
+                image(f.confidence)?,
                 meta.depth_scale_m_per_count,
                 meta.depth_offset_m,
             )
@@ -83,9 +84,35 @@ pub fn cell_data(shot: &Shot, camera_id: &str) -> Result<CellData> {
         frames,
         intrinsics,
         exposure_us: meta.exposure_us,
-        pose: ControllerPose::from_isometry(&shot.reported_base_from_tool0),
-        temperature_c: shot.sensor_temperature_c,
+        pose: ControllerPose::from_isometry(&reported_base_from_tool0),
+        temperature_c: sensor_temperature_c,
     })
+}
+
+/// What the GFS keeps of one camera's view once it has averaged the frames (pipeline step
+/// a): the averaged frame and the view's metadata. The raw frames are not kept; a scan's
+/// checks run on these.
+#[derive(Debug, Clone)]
+pub struct AveragedView {
+    /// Camera id (the rig position).
+    pub camera_id: String,
+    /// The frames averaged, masked and cleared of flying pixels.
+    pub averaged: AveragedFrame,
+    /// The intrinsics the camera reports.
+    pub intrinsics: Intrinsics,
+    /// Exposure time the driver reports, microseconds.
+    pub exposure_us: f64,
+    /// The flange pose the controller reports.
+    pub pose: ControllerPose,
+    /// The sensor temperature the camera reports, °C.
+    pub temperature_c: f64,
+}
+
+impl AveragedView {
+    /// The share of the view's pixels that are valid after averaging.
+    pub fn valid_fraction(&self) -> f64 {
+        self.averaged.stats.valid_pixels as f64 / (self.intrinsics.width * self.intrinsics.height).max(1) as f64
+    }
 }
 
 /// A design surface as the GFS holds it: the mesh from the CAD export and its check grid.
@@ -109,7 +136,7 @@ pub struct Inspection {
     pub quality_maps: Vec<(usize, QualityMap)>,
     /// The georeferenced views.
     pub views: Vec<GeoView>,
-    /// Wall time of the thickness check (averaging, georeferencing, fusion, check), s.
+    /// Wall time of georeferencing the views and of the thickness check (fusion, check), s.
     pub thickness_wall_s: f64,
     /// Wall time of the surface check (features, classifier, filters, projection), s.
     pub surface_wall_s: f64,
@@ -160,58 +187,65 @@ impl GfsStation {
         find_camera(&self.cameras, id)
     }
 
-    /// Averages and georeferences every view; the second value is each view's share of
-    /// valid pixels after averaging.
-    pub fn georeference(&self, data: &[CellData]) -> Result<(Vec<GeoView>, Vec<f64>)> {
+    /// Averages the frames of one view as they arrive (pipeline step a). A view without a
+    /// single valid pixel is kept, empty, so that a scan's views stay aligned with its
+    /// shots; `sensor_problem` judges the camera.
+    pub fn average(&self, data: CellData) -> Result<AveragedView> {
+        let (w, h) = (data.intrinsics.width, data.intrinsics.height);
+        let averaged = match acquisition::acquire(&data.frames, &data.intrinsics, &self.acquisition) {
+            Err(acquisition::AcquisitionError::AllInvalid { .. }) => {
+                let empty = Image::new(w, h, vec![f32::NAN; w * h]).context("an empty view")?;
+                AveragedFrame::from_depth(empty, 0.0, None)
+            }
+            other => other.with_context(|| format!("averaging the frames of camera {}", data.camera_id))?,
+        };
+        Ok(AveragedView {
+            camera_id: data.camera_id,
+            averaged,
+            intrinsics: data.intrinsics,
+            exposure_us: data.exposure_us,
+            pose: data.pose,
+            temperature_c: data.temperature_c,
+        })
+    }
+
+    /// Georeferences every averaged view.
+    pub fn georeference(&self, data: &[AveragedView]) -> Result<Vec<GeoView>> {
         self.georeference_with(&self.cameras, data)
     }
 
     /// Fuses one scan on the step's design surface with the uncalibrated camera models (the
     /// thickness check's fusion, as an uncalibrated GFS would run it); `None` without them.
-    pub fn fuse_uncalibrated(&self, step: ProductionStep, data: &[CellData]) -> Result<Option<FusedSurface>> {
+    pub fn fuse_uncalibrated(&self, step: ProductionStep, data: &[AveragedView]) -> Result<Option<FusedSurface>> {
         let Some(cameras) = &self.uncalibrated else { return Ok(None) };
-        let (views, _) = self.georeference_with(cameras, data)?;
+        let views = self.georeference_with(cameras, data)?;
         let fused = fusion::fuse(&self.design(step).grid, &views, &self.fusion).context("fusing the uncalibrated views")?;
         Ok(Some(fused))
     }
 
-    /// Averages and georeferences every view with `cameras`.
-    fn georeference_with(&self, cameras: &[CameraModel], data: &[CellData]) -> Result<(Vec<GeoView>, Vec<f64>)> {
+    /// Georeferences every averaged view with `cameras`.
+    fn georeference_with(&self, cameras: &[CameraModel], data: &[AveragedView]) -> Result<Vec<GeoView>> {
         data.iter()
             .map(|d| {
                 let camera = find_camera(cameras, &d.camera_id)?;
                 if camera.intrinsics != d.intrinsics {
                     bail!("camera {} reports intrinsics that differ from the GFS's calibration", d.camera_id);
                 }
-                let averaged = match acquisition::acquire(&d.frames, &d.intrinsics, &self.acquisition) {
-                    // A view without a single valid pixel is kept, empty, so that the scan's
-                    // views stay aligned with its shots; `sensor_problem` judges the camera.
-                    Err(acquisition::AcquisitionError::AllInvalid { .. }) => acquisition::AveragedFrame::from_depth(
-                        Image::new(d.intrinsics.width, d.intrinsics.height, vec![f32::NAN; d.intrinsics.width * d.intrinsics.height])
-                            .context("an empty view")?,
-                        0.0,
-                        None,
-                    ),
-                    other => other.with_context(|| format!("averaging the frames of camera {}", d.camera_id))?,
-                };
-                let valid = averaged.stats.valid_pixels as f64 / (d.intrinsics.width * d.intrinsics.height).max(1) as f64;
                 let base_from_tool0 = d.pose.base_from_tool0().context("the reported pose")?;
                 let conditions = ViewConditions {
                     temperature_c: Some(d.temperature_c),
                     exposure_us: Some(d.exposure_us),
                 };
-                let view = georeference(camera, &averaged, &base_from_tool0, &conditions)
-                    .with_context(|| format!("georeferencing camera {}", d.camera_id))?;
-                Ok((view, valid))
+                georeference(camera, &d.averaged, &base_from_tool0, &conditions)
+                    .with_context(|| format!("georeferencing camera {}", d.camera_id))
             })
-            .collect::<Result<Vec<_>>>()
-            .map(|pairs| pairs.into_iter().unzip())
+            .collect()
     }
 
     /// The cameras that delivered (almost) nothing in every view of a scan: a covered
     /// window, a failed illumination or a camera looking at nothing. `None` when every
     /// camera is usable.
-    fn sensor_problem(data: &[CellData], valid: &[f64]) -> Option<String> {
+    fn sensor_problem(data: &[AveragedView]) -> Option<String> {
         let mut ids: Vec<&str> = data.iter().map(|d| d.camera_id.as_str()).collect();
         ids.sort_unstable();
         ids.dedup();
@@ -220,9 +254,8 @@ impl GfsStation {
             .filter_map(|id| {
                 let best = data
                     .iter()
-                    .zip(valid)
-                    .filter(|(d, _)| d.camera_id == id)
-                    .map(|(_, v)| *v)
+                    .filter(|d| d.camera_id == id)
+                    .map(AveragedView::valid_fraction)
                     .fold(0.0, f64::max);
                 (best < MIN_VALID_PIXEL_FRACTION).then(|| format!("{id} ({:.1} % valid pixels at best)", best * 100.0))
             })
@@ -230,11 +263,11 @@ impl GfsStation {
         (!blind.is_empty()).then(|| format!("camera(s) without usable data in every view: {}", blind.join(", ")))
     }
 
-    /// Runs the checks of `step` on one scan.
-    pub fn inspect(&self, step: ProductionStep, data: &[CellData], thickness: bool, surface: bool) -> Result<Inspection> {
+    /// Runs the checks of `step` on one scan's averaged views.
+    pub fn inspect(&self, step: ProductionStep, data: &[AveragedView], thickness: bool, surface: bool) -> Result<Inspection> {
         let start = Instant::now();
-        let (views, valid) = self.georeference(data)?;
-        let mut out = Inspection { sensor_problem: Self::sensor_problem(data, &valid), ..Inspection::default() };
+        let views = self.georeference(data)?;
+        let mut out = Inspection { sensor_problem: Self::sensor_problem(data), ..Inspection::default() };
         if out.sensor_problem.is_some() {
             // No check on data from a blind camera: the workflow stops for a human.
             out.views = views;
@@ -257,7 +290,7 @@ impl GfsStation {
                 .find(|(s, _)| *s == checked)
                 .map(|(_, m)| m)
                 .with_context(|| format!("no surface classifier for step {}", checked.name()))?;
-            for (index, (view, d)) in views.iter().zip(data).enumerate().filter(|(i, _)| valid[*i] > 0.0) {
+            for (index, (view, d)) in views.iter().zip(data).enumerate().filter(|(_, (_, d))| d.valid_fraction() > 0.0) {
                 let map = self.classify(model, view, d)?;
                 out.quality_maps.push((index, map));
             }
@@ -274,7 +307,7 @@ impl GfsStation {
 
     /// The surface check of one view: the view's points back in its camera frame (so the
     /// depth corrections apply), its reflectance, the classifier and the filters.
-    fn classify(&self, model: &SurfaceModel, view: &GeoView, data: &CellData) -> Result<QualityMap> {
+    fn classify(&self, model: &SurfaceModel, view: &GeoView, data: &AveragedView) -> Result<QualityMap> {
         let camera = self.camera(&data.camera_id)?;
         let base_from_camera = data.pose.base_from_tool0().context("the reported pose")? * camera.tool0_from_camera;
         let (cloud, reflectance) = camera_frame_scan(view, &base_from_camera, &data.intrinsics)?;

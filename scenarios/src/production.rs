@@ -27,7 +27,7 @@ use sim::tof::ThermalState;
 
 use crate::cell::{Area, Cell, PassSetting, ScanOutcome, SprayMask, WorkOutcome};
 use crate::commissioning::{self, LabelledView};
-use crate::inspection::{CellData, Design, GfsStation, Inspection, cell_data};
+use crate::inspection::{AveragedView, Design, GfsStation, Inspection, cell_data};
 use crate::metrics;
 use crate::recording::Recording;
 use crate::report::{ClassificationScore, CommissioningReport, DecisionEntry, Report, ThicknessCheckReport};
@@ -138,8 +138,7 @@ fn produce(
             }
             Instruction::Check { step, thickness, surface } => {
                 bar.set_message(format!("step {}: scan and check", step.name()));
-                let scan = cell.scan(step)?;
-                let (inspection, data) = inspect(station, cell, &scan, step, thickness, surface)?;
+                let (scan, inspection, data) = scan_and_inspect(station, cell, step, thickness, surface, report)?;
                 let views = data.len() as f64;
                 let processing = if thickness { THICKNESS_S_PER_VIEW * views } else { 0.0 }
                     + if inspection.surface.is_some() { SURFACE_S_PER_VIEW * views } else { 0.0 };
@@ -147,7 +146,7 @@ fn produce(
                 score(scenario, cell, station, &scan, &data, &inspection, step, report, out_dir)?;
                 report.timing.add_wall(step, inspection.thickness_wall_s, inspection.surface_wall_s);
                 if let Some(rec) = recording {
-                    rec.log_scan(cell, step, &scan, &inspection, station)?;
+                    rec.log_scan(cell, step, &scan, &data, &inspection, station)?;
                 }
                 let results = CheckResults {
                     thickness: inspection.thickness.as_ref(),
@@ -493,23 +492,33 @@ fn merge(a: WorkOutcome, b: WorkOutcome) -> WorkOutcome {
     }
 }
 
-/// Hands a scan to the GFS: only what a real cell delivers crosses.
-fn inspect(
+/// Scans the part after `step` and hands every shot to the GFS as it is taken (only what a
+/// real cell delivers crosses), which averages its frames; then runs the step's checks.
+fn scan_and_inspect(
     station: &GfsStation,
-    cell: &Cell,
-    scan: &ScanOutcome,
+    cell: &mut Cell,
     step: ProductionStep,
     thickness: bool,
     surface: bool,
-) -> Result<(Inspection, Vec<CellData>)> {
-    let data = scan
-        .shots
-        .iter()
-        .map(|shot| cell_data(shot, &cell.rig.cameras[shot.camera].name))
-        .collect::<Result<Vec<_>>>()?;
+    report: &mut Report,
+) -> Result<(ScanOutcome, Inspection, Vec<AveragedView>)> {
+    let names: Vec<String> = cell.rig.cameras.iter().map(|c| c.name.clone()).collect();
+    let mut data = Vec::new();
+    let mut averaging_s = 0.0;
+    let start = Instant::now();
+    let scan = cell.scan(step, |shot| {
+        let averaging = Instant::now();
+        let name = &names[shot.camera];
+        data.push(station.average(cell_data(shot, name)?)?);
+        averaging_s += averaging.elapsed().as_secs_f64();
+        Ok(())
+    })?;
+    let t = report.timing.step(step);
+    t.acquisition_wall_s += start.elapsed().as_secs_f64() - averaging_s;
+    t.averaging_wall_s += averaging_s;
     let surface = surface && !station.models.is_empty();
     let inspection = station.inspect(step, &data, thickness, surface)?;
-    Ok((inspection, data))
+    Ok((scan, inspection, data))
 }
 
 /// Scores one round of checks against the truth and writes its maps.
@@ -519,7 +528,7 @@ fn score(
     cell: &Cell,
     station: &GfsStation,
     scan: &ScanOutcome,
-    data: &[CellData],
+    data: &[AveragedView],
     inspection: &Inspection,
     step: ProductionStep,
     report: &mut Report,
@@ -575,7 +584,7 @@ fn score(
         };
         for (view, map) in &inspection.quality_maps {
             let truth = labels
-                .to_image(&scan.shots[*view].acquisition.truth.cell_id)
+                .to_image(&scan.views[*view].truth_cell_id)
                 .context("projecting the professional's labels into the view")?;
             let smoothed = gfs::postprocess::labels_from_probability(&map.p_desired_filtered);
             let score = |labels: &[u8]| metrics::balanced_accuracy(&truth, labels);

@@ -16,7 +16,7 @@ use gfs::thickness::ThicknessClass;
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
 use crate::cell::{Cell, ScanOutcome, WorkOutcome};
-use crate::inspection::{GfsStation, Inspection};
+use crate::inspection::{AveragedView, GfsStation, Inspection};
 
 /// Largest number of vertices of the logged surface mesh (the grid is subsampled to it).
 const MAX_SURFACE_VERTICES: usize = 120_000;
@@ -70,21 +70,22 @@ impl Recording {
         Ok(())
     }
 
-    /// A scan and its checks: camera frusta and images of the last pose, the fused
+    /// A scan and its checks: camera frusta and the GFS's averaged images of the last pose, the fused
     /// thickness map and the quality labels on the part, and the check's metrics.
     pub fn log_scan(
         &self,
         cell: &Cell,
         step: ProductionStep,
         scan: &ScanOutcome,
+        data: &[AveragedView],
         inspection: &Inspection,
         station: &GfsStation,
     ) -> Result<()> {
         self.at(cell);
-        let last_pose = scan.shots.len().saturating_sub(cell.rig.cameras.len());
-        for shot in &scan.shots[last_pose..] {
+        let last_pose = scan.views.len().saturating_sub(cell.rig.cameras.len());
+        for (shot, averaged) in scan.views.iter().zip(data).skip(last_pose) {
             let name = &cell.rig.cameras[shot.camera].name;
-            let meta = &shot.acquisition.meta;
+            let meta = &shot.meta;
             if let Some(pose) = &meta.pose {
                 let [w, x, y, z] = pose.quaternion_wxyz;
                 self.rec.log(
@@ -104,21 +105,19 @@ impl Recording {
                 .with_principal_point([meta.cx as f32, meta.cy as f32])
                 .with_camera_xyz(rerun::components::ViewCoordinates::RDF),
             )?;
-            let depth: Vec<f32> = shot.acquisition.mean_depth_m();
             self.rec.log(
                 format!("world/cameras/{name}/depth"),
                 &rerun::DepthImage::from_data_type_and_bytes(
-                    bytes_f32(&depth),
+                    bytes_f32(&averaged.averaged.depth_m.data),
                     [meta.width, meta.height],
                     rerun::ChannelDatatype::F32,
                 )
                 .with_meter(1.0),
             )?;
-            let intensity = shot.acquisition.mean_intensity();
             self.rec.log(
                 format!("images/{name}/intensity"),
                 &rerun::Image::from_color_model_and_bytes(
-                    bytes_f32(&intensity),
+                    bytes_f32(&averaged.averaged.intensity.data),
                     [meta.width, meta.height],
                     rerun::ColorModel::L,
                     rerun::ChannelDatatype::F32,

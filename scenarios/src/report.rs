@@ -204,7 +204,11 @@ pub struct StepRecord {
     pub passes: usize,
     /// Scans.
     pub scans: usize,
-    /// Wall time of the thickness checks, seconds.
+    /// Wall time of simulating the scans' ToF frames, seconds (the simulator's own cost).
+    pub acquisition_wall_s: f64,
+    /// Wall time of the GFS averaging each view's frames as they arrive, seconds.
+    pub averaging_wall_s: f64,
+    /// Wall time of georeferencing the views and of the thickness checks, seconds.
     pub thickness_wall_s: f64,
     /// Wall time of the surface checks, seconds.
     pub surface_wall_s: f64,
