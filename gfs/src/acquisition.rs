@@ -169,7 +169,8 @@ pub fn acquire(
             let mut counts = Vec::with_capacity(width);
             let mut outliers = 0;
             let mut samples: Vec<(f32, f32, f32)> = Vec::with_capacity(frames.len());
-            let mut deviations: Vec<f32> = Vec::with_capacity(frames.len());
+            let mut keys: Vec<i32> = Vec::with_capacity(frames.len());
+            let mut sorted: Vec<f32> = Vec::with_capacity(frames.len());
             for x in 0..width {
                 let i = y * width + x;
                 samples.clear();
@@ -186,8 +187,12 @@ pub fn acquire(
                     counts.push(0);
                     continue;
                 }
-                let median = median_of(samples.iter().map(|s| s.0), &mut deviations);
-                let mad = median_of(samples.iter().map(|s| (s.0 - median).abs()), &mut deviations);
+                keys.clear();
+                keys.extend(samples.iter().map(|s| order_key(s.0)));
+                keys.sort_unstable();
+                sorted.clear();
+                sorted.extend(keys.iter().map(|&k| from_order_key(k)));
+                let (median, mad) = median_and_mad(&sorted);
                 let limit = config.outlier_k as f32 * (1.4826 * mad).max(config.outlier_floor_m as f32);
                 let (mut n, mut sum_z, mut sum_i, mut sum_c) = (0usize, 0f64, 0f64, 0f64);
                 for s in &samples {
@@ -278,19 +283,45 @@ fn validate(config: &AcquisitionConfig) -> Result<(), AcquisitionError> {
     Ok(())
 }
 
-/// Median of `values` using `scratch` as working space.
-fn median_of(values: impl Iterator<Item = f32>, scratch: &mut Vec<f32>) -> f32 {
-    scratch.clear();
-    scratch.extend(values);
-    let mid = scratch.len() / 2;
-    let (_, m, _) = scratch.select_nth_unstable_by(mid, f32::total_cmp);
-    let upper = *m;
-    if scratch.len() % 2 == 1 {
-        upper
-    } else {
-        let lower = scratch[..mid].iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        0.5 * (lower + upper)
-    }
+/// An integer that orders as `f32::total_cmp` orders `z` (its bits, the magnitude bits
+/// flipped for negative values): integers sort several times faster than floats compared
+/// with `total_cmp`, and a pixel's 30 samples are sorted 300 000 times per view.
+fn order_key(z: f32) -> i32 {
+    let bits = z.to_bits() as i32;
+    bits ^ (((bits >> 31) as u32) >> 1) as i32
+}
+
+/// The inverse of [`order_key`] (the flip is its own inverse).
+fn from_order_key(key: i32) -> f32 {
+    f32::from_bits((key ^ (((key >> 31) as u32) >> 1) as i32) as u32)
+}
+
+/// The median of ascending `sorted` values and their median absolute deviation from it.
+/// The deviations of the values below the median fall and those above rise along `sorted`,
+/// so the deviations' median comes from merging the two runs outwards from the median:
+/// one sort per pixel instead of two selections.
+fn median_and_mad(sorted: &[f32]) -> (f32, f32) {
+    let mid = sorted.len() / 2;
+    let middle = |values: &mut dyn Iterator<Item = f32>| {
+        if sorted.len() % 2 == 1 {
+            values.nth(mid).unwrap_or(f32::NAN)
+        } else {
+            let lower = values.nth(mid - 1).unwrap_or(f32::NAN);
+            0.5 * (lower + values.next().unwrap_or(f32::NAN))
+        }
+    };
+    let median = middle(&mut sorted.iter().copied());
+    let split = sorted.partition_point(|&z| z < median);
+    let (mut below, mut above) = (sorted[..split].iter().rev().peekable(), sorted[split..].iter().peekable());
+    let mut deviations = std::iter::from_fn(|| {
+        let deviation = |z: &f32| (z - median).abs();
+        match (below.peek().map(|z| deviation(z)), above.peek().map(|z| deviation(z))) {
+            (Some(b), Some(a)) if b <= a => below.next().map(deviation),
+            (Some(_), None) => below.next().map(deviation),
+            _ => above.next().map(deviation),
+        }
+    });
+    (median, middle(&mut deviations))
 }
 
 /// Removes flying (mixed) pixels in place and returns how many were removed.
@@ -408,6 +439,34 @@ mod tests {
         assert!(avg.stats.outlier_samples >= w * h, "{:?}", avg.stats);
         let mean_sigma = avg.depth_sigma_m.data.iter().map(|s| f64::from(*s)).sum::<f64>() / (w * h) as f64;
         assert!((mean_sigma - 1.0e-3 / 29f64.sqrt()).abs() < 0.06e-3, "sigma {mean_sigma}");
+    }
+
+    #[test]
+    fn median_and_mad_from_one_sort_match_their_definitions() {
+        fn median(mut v: Vec<f32>) -> f32 {
+            v.sort_by(f32::total_cmp);
+            let n = v.len();
+            if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for n in 1..40 {
+            for _ in 0..50 {
+                // Quantised depths (ties are common in real counts) with the odd outlier.
+                let mut v: Vec<f32> = (0..n)
+                    .map(|_| 0.4 + 0.25e-3 * rng.random_range(0..8) as f32 + if rng.random_bool(0.1) { 0.03 } else { 0.0 })
+                    .collect();
+                let m = median(v.clone());
+                let mad = median(v.iter().map(|z| (z - m).abs()).collect());
+                v.sort_by(f32::total_cmp);
+                assert_eq!(median_and_mad(&v), (m, mad), "{v:?}");
+            }
+        }
+        // The integer keys order as total_cmp does, negative values and zeros included.
+        let values = [-3.5f32, -1e-30, -0.0, 0.0, 1e-30, 0.4, 0.4001, 7.0e5];
+        for (a, b) in values.iter().zip(&values[1..]) {
+            assert!(order_key(*a) < order_key(*b), "{a} {b}");
+        }
+        assert!(values.iter().all(|z| from_order_key(order_key(*z)).to_bits() == z.to_bits()));
     }
 
     #[test]

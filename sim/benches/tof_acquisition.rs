@@ -50,6 +50,12 @@ fn acquisition(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| camera.acquire(&scene, &pose, 30, &thermal, 7).expect("acquisition"))
         });
+        if multipath {
+            // One frame: the rendering shared by all frames, without the per-frame noise.
+            group.bench_function("640x480_2x2_1f_multipath", |b| {
+                b.iter(|| camera.acquire(&scene, &pose, 1, &thermal, 7).expect("acquisition"))
+            });
+        }
     }
     group.finish();
 }
