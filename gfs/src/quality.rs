@@ -6,7 +6,9 @@ use crate::forest::ForestError;
 use crate::image::Image;
 use crate::io::ply::PointCloud;
 use crate::model_file::SurfaceModel;
-use crate::postprocess::{DESIRED, FootprintSummary, UNDESIRED, bilateral, labels_from_probability, pixel_areas, remove_small_patches};
+use crate::training::LabelledImage;
+use crate::metrics::ConfusionMatrix;
+use crate::postprocess::{DESIRED, FootprintSummary, IGNORE, UNDESIRED, bilateral, labels_from_probability, pixel_areas, remove_small_patches};
 
 /// Post-processing settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,6 +70,16 @@ pub enum QualityError {
     /// A footprint that is not a positive number.
     #[error("tool footprint {0} m² must be a positive finite number")]
     Footprint(f64),
+    /// A held-out mask that does not match its image.
+    #[error("held-out mask {index} has {found} pixels, its image {expected}")]
+    HeldOut {
+        /// Image index.
+        index: usize,
+        /// The mask's pixels.
+        found: usize,
+        /// The image's pixels.
+        expected: usize,
+    },
 }
 
 /// Desired-class probability per pixel of `features` (NaN where a feature is NaN).
@@ -98,6 +110,42 @@ pub fn predict_probabilities(model: &SurfaceModel, features: &FeatureImage) -> R
         Ok::<(), QualityError>(())
     })?;
     Ok(Image { width: features.width, height: features.height, data })
+}
+
+/// The held-out confusion counts of a trained model before and after the bilateral
+/// filter, `[before, after]`, pooled over its training images as the training's held-out
+/// report is. Each image is predicted whole, then its pixels outside `held_out` (the
+/// training blocks, which the forest has seen, and the unlabelled pixels) are blanked, so
+/// that the filter averages held-out predictions only, as if they were the whole image;
+/// the filter is the surface check's (`options`). The footprint filter is not applied:
+/// the held-out blocks cut the patches it measures.
+pub fn held_out_confusion(
+    model: &SurfaceModel,
+    images: &[LabelledImage],
+    held_out: &[Vec<bool>],
+    options: &QualityOptions,
+) -> Result<[ConfusionMatrix; 2], QualityError> {
+    let (mut truth, mut before, mut after) = (Vec::new(), Vec::new(), Vec::new());
+    for (index, (image, mask)) in images.iter().zip(held_out).enumerate() {
+        let expected = image.labels.data.len();
+        if mask.len() != expected || image.features.width * image.features.height != expected {
+            return Err(QualityError::HeldOut { index, found: mask.len(), expected });
+        }
+        let mut p = predict_probabilities(model, image.features)?;
+        for (v, &kept) in p.data.iter_mut().zip(mask) {
+            if !kept {
+                *v = f32::NAN;
+            }
+        }
+        let filtered = labels_from_probability(&bilateral(&p, options.bilateral_sigma_px, options.bilateral_sigma_p));
+        let unfiltered = labels_from_probability(&p);
+        for i in (0..expected).filter(|&i| mask[i] && unfiltered.data[i] != IGNORE) {
+            truth.push(image.labels.data[i] - 1);
+            before.push(unfiltered.data[i] - 1);
+            after.push(filtered.data[i] - 1);
+        }
+    }
+    Ok([ConfusionMatrix::new(2, &truth, &before), ConfusionMatrix::new(2, &truth, &after)])
 }
 
 /// Filters a probability image into the quality map.

@@ -169,6 +169,8 @@ pub struct TrainingOutcome {
     pub pixels: (usize, usize),
     /// Labelled pixels left out for lack of features.
     pub labelled_without_features: usize,
+    /// Per training image (in the order given), the pixels of the test part.
+    pub held_out: Vec<Vec<bool>>,
     /// The comparison classifiers on the same rows (random forest, kNN, SVM), when
     /// asked for.
     pub comparison: Vec<ClassifierEvaluation>,
@@ -269,6 +271,8 @@ pub struct PreparedRows {
     pub search: Option<(Rows, Rows)>,
     /// Labelled pixels left out for lack of features.
     pub labelled_without_features: usize,
+    /// Per image (in the order given), the pixels of the test part.
+    pub held_out: Vec<Vec<bool>>,
 }
 
 /// Pools the labelled pixels of `images`, splits them 70/30 by blocks, selects features
@@ -284,6 +288,7 @@ pub fn prepare_rows(images: &[LabelledImage], options: &TrainingOptions) -> Resu
     let mut train = Vec::new();
     let mut fit = Vec::new();
     let mut without = 0usize;
+    let mut held_out = Vec::with_capacity(images.len());
     for (index, image) in images.iter().enumerate() {
         let f = image.features;
         if f.names != names {
@@ -309,6 +314,7 @@ pub fn prepare_rows(images: &[LabelledImage], options: &TrainingOptions) -> Resu
             train.push(in_train[i]);
             fit.push(in_fit[i]);
         }
+        held_out.push(usable.iter().zip(&in_train).map(|(u, t)| *u && !t).collect());
     }
     let mut train_rows: Vec<usize> = (0..y.len()).filter(|&r| train[r]).collect();
     let test_rows: Vec<usize> = (0..y.len()).filter(|&r| !train[r]).collect();
@@ -356,6 +362,7 @@ pub fn prepare_rows(images: &[LabelledImage], options: &TrainingOptions) -> Resu
         search,
         selected,
         labelled_without_features: without,
+        held_out,
     })
 }
 
@@ -480,6 +487,7 @@ pub fn train_surface_model(step: CheckedStep, images: &[LabelledImage], options:
         model,
         pixels: (rows.train.1.len(), rows.test.1.len()),
         labelled_without_features: rows.labelled_without_features,
+        held_out: rows.held_out,
         anova_f: rows.anova_f,
         correlation: rows.correlation,
         search,

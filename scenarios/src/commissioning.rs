@@ -685,11 +685,7 @@ pub fn train_classifiers(views: &[LabelledView], scenario: &Scenario) -> Result<
     };
     let mut out = Vec::new();
     for step in [CheckedStep::I, CheckedStep::II, CheckedStep::IV] {
-        let images: Vec<LabelledImage> = views
-            .iter()
-            .filter(|v| v.step == step)
-            .map(|v| LabelledImage { features: &v.features, labels: &v.labels })
-            .collect();
+        let images = labelled_images(views, step);
         if images.is_empty() {
             bail!("no manual sample for step {}", step.name());
         }
@@ -698,6 +694,11 @@ pub fn train_classifiers(views: &[LabelledView], scenario: &Scenario) -> Result<
         out.push((step, outcome));
     }
     Ok(out)
+}
+
+/// The manual views of `step` as training images, in the order training takes them.
+pub fn labelled_images(views: &[LabelledView], step: CheckedStep) -> Vec<LabelledImage<'_>> {
+    views.iter().filter(|v| v.step == step).map(|v| LabelledImage { features: &v.features, labels: &v.labels }).collect()
 }
 
 /// The trained models, without the training diagnostics.

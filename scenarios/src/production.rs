@@ -283,17 +283,27 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
     report.test_passes = passes;
     let (design_gfrc, design_total) = designs(scenario, cell, out_dir)?;
     let footprint = scenario.gfs.footprint_m2;
+    let quality = QualityOptions {
+        footprint_m2: footprint,
+        bilateral_sigma_px: scenario.gfs.bilateral_sigma_px,
+        wet_min_incidence_rad: scenario.gfs.wet_min_incidence_rad(),
+        ..QualityOptions::default()
+    };
     let models = if scenario.classifiers.enabled {
         bar.set_message("commissioning: manual samples and classifier training");
         let views = manual_views(scenario, cell, &cameras[0], &thermal)?;
         let outcomes = commissioning::train_classifiers(&views, scenario)?;
         for (step, outcome) in &outcomes {
             if let Some(v) = &outcome.model.validation {
+                let images = commissioning::labelled_images(&views, *step);
+                let [_, filtered] = gfs::quality::held_out_confusion(&outcome.model, &images, &outcome.held_out, &quality)
+                    .with_context(|| format!("scoring the step {} classifier's held-out pixels after the bilateral filter", step.name()))?;
                 report.manual_validation.push(ClassificationScore {
                     step: step.name().to_owned(),
                     sample_set: "manual_flat_validation".to_owned(),
                     accuracy_before: v.accuracy,
-                    accuracy_after: None,
+                    accuracy_after: Some(filtered.balanced_accuracy()),
+                    // The held-out blocks cut the patches the footprint filter measures.
                     accuracy_after_footprint: None,
                     images: views.iter().filter(|x| x.step == *step).count(),
                     confusion: v.confusion.clone(),
@@ -333,12 +343,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
         design_gfrc,
         design_total,
         models,
-        quality: QualityOptions {
-            footprint_m2: footprint,
-            bilateral_sigma_px: scenario.gfs.bilateral_sigma_px,
-            wet_min_incidence_rad: scenario.gfs.wet_min_incidence_rad(),
-            ..QualityOptions::default()
-        },
+        quality,
     };
     Ok((station, report))
 }

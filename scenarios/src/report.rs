@@ -76,13 +76,14 @@ pub struct ClassificationScore {
     pub sample_set: String,
     /// Mean per-class recall before post-processing.
     pub accuracy_before: f64,
-    /// After the bilateral filter, the study's post-processing of the probabilities (not
-    /// available for the training's held-out pixels, which are scattered blocks of the manual
-    /// images).
+    /// After the bilateral filter, the study's post-processing of the probabilities. For
+    /// the manual validation, the held-out pixels filtered among themselves (the training
+    /// blocks blanked, `gfs::quality::held_out_confusion`) and pooled over the images.
     pub accuracy_after: Option<f64>,
     /// After the bilateral and the footprint filter: the map at the tool's scale that
     /// drives the actions. Patches smaller than the footprint are merged into their
-    /// surroundings, so against pixel-scale labels this is expected to be lower.
+    /// surroundings, so against pixel-scale labels this is expected to be lower. Not for
+    /// the manual validation, whose held-out blocks cut the patches.
     pub accuracy_after_footprint: Option<f64>,
     /// Images scored.
     pub images: usize,

@@ -5,7 +5,7 @@ use gfs::features::{FeatureImage, Method, SurfaceScan, compute_features};
 use gfs::image::Image;
 use gfs::model_file::{ModelFileError, SurfaceModel};
 use gfs::postprocess::remove_small_patches;
-use gfs::quality::{QualityOptions, check_surface};
+use gfs::quality::{QualityOptions, check_surface, held_out_confusion};
 use gfs::steps::CheckedStep;
 use gfs::training::{LabelledImage, TrainingOptions, train_surface_model};
 use rand::{RngExt, SeedableRng};
@@ -90,6 +90,26 @@ fn forest_separates_smooth_from_rough_surface_and_round_trips() {
     std::fs::write(&path, text).expect("write");
     let err = SurfaceModel::load(&path, None).expect_err("version 2");
     assert!(matches!(err, ModelFileError::Version { found: 2, .. }), "{err}");
+}
+
+#[test]
+fn held_out_pixels_are_scored_again_after_the_bilateral_filter() {
+    let set = training_set();
+    let outcome = train(&set, 7);
+    let labelled: Vec<LabelledImage> = set.iter().map(|(f, l)| LabelledImage { features: f, labels: l }).collect();
+    let options = QualityOptions { footprint_m2: 1e-4, ..QualityOptions::default() };
+    let [before, after] = held_out_confusion(&outcome.model, &labelled, &outcome.held_out, &options).expect("scores");
+    // Before the filter: exactly the training's held-out report (same pixels, same forest).
+    let report = outcome.model.validation.clone().expect("held-out report");
+    assert_eq!(before, report.confusion);
+    // The filter relabels some of the same pixels, no more and no fewer.
+    assert_eq!(after.counts.iter().sum::<u64>() as usize, outcome.pixels.1);
+    eprintln!("synthetic step I held out: {:.4} before, {:.4} after the bilateral filter", before.balanced_accuracy(), after.balanced_accuracy());
+    assert!(after.balanced_accuracy() > 0.9, "{after:?}");
+    // A mask of another size is an error naming the image.
+    let short = vec![outcome.held_out[0][..10].to_vec(), outcome.held_out[1].clone()];
+    let err = held_out_confusion(&outcome.model, &labelled, &short, &options).expect_err("short mask");
+    assert!(err.to_string().contains("held-out mask 0"), "{err}");
 }
 
 #[test]
