@@ -9,9 +9,7 @@ fn deterministic_part(report: &scenarios::report::Report) -> serde_json::Value {
     timing.remove("commissioning_wall_s");
     timing.remove("total_wall_s");
     for step in timing.get_mut("steps").and_then(|s| s.as_object_mut()).expect("steps").values_mut() {
-        let step = step.as_object_mut().expect("a step record");
-        step.remove("thickness_wall_s");
-        step.remove("surface_wall_s");
+        step.as_object_mut().expect("a step record").retain(|key, _| !key.ends_with("_wall_s"));
     }
     value
 }
