@@ -121,7 +121,8 @@ pub enum StopReason {
         /// Area of the regions with too much material, square metres.
         area_m2: f64,
     },
-    /// Material is missing but no nozzle setting within limits deposits it.
+    /// Material is missing but no nozzle setting within limits deposits it, or any
+    /// correction would push more of its surroundings over the upper threshold.
     CannotCorrect {
         /// Mean thickness missing in the worst such region, metres.
         missing_m: f64,
@@ -535,7 +536,7 @@ fn thickness_stop_reason(report: &ThicknessReport) -> StopReason {
                 let (e, a) = excess.unwrap_or((f64::NEG_INFINITY, 0.0));
                 excess = Some((e.max(*excess_thickness_m), a + area));
             }
-            Action::CannotSpray { missing_thickness_m, .. } => {
+            Action::CannotSpray { missing_thickness_m, .. } | Action::Uncorrectable { missing_thickness_m, .. } => {
                 missing = Some(missing.map_or(*missing_thickness_m, |m: f64| m.max(*missing_thickness_m)));
             }
             _ => {}
@@ -694,6 +695,23 @@ mod tests {
             other => panic!("expected a stop, got {other:?}"),
         }
         assert!(w.work_done(200.0).is_err(), "a stopped cell takes no more work");
+    }
+
+    #[test]
+    fn a_deficit_no_correction_can_help_stops_for_a_human() {
+        let mut w = Workflow::new(WorkflowConfig::default(), 0.0).expect("valid");
+        let thin = thickness(
+            ThicknessDecision::StopForHuman,
+            vec![Action::Uncorrectable { region: 0, missing_thickness_m: 0.003 }],
+            vec![region(ThicknessClass::TooLittle, -0.004)],
+            0.0,
+        );
+        let s = good_surface();
+        let results = CheckResults { thickness: Some(&thin), surface: Some(&s), sensor_problem: None };
+        assert!(matches!(
+            cycle(&mut w, 100.0, &results),
+            Instruction::Stop { step: ProductionStep::I, reason: StopReason::CannotCorrect { missing_m } } if *missing_m == 0.003
+        ));
     }
 
     #[test]

@@ -153,16 +153,21 @@ fn produce(
                     surface: inspection.surface.as_ref(),
                     sensor_problem: inspection.sensor_problem.as_deref(),
                 };
-                if scenario.strategy.kind == StrategyKind::Naive {
+                let naive = scenario.strategy.kind == StrategyKind::Naive;
+                let may_override = scenario.strategy.override_stops && results.sensor_problem.is_none();
+                let verdict = if naive || may_override { Some(workflow.clone().checks_done(cell.clock_s, &results)?.clone()) } else { None };
+                match verdict {
                     // The naive strategy runs the checks for the record and goes on.
-                    let verdict = workflow.clone().checks_done(cell.clock_s, &results)?.clone();
-                    workflow.override_and_continue(
+                    Some(verdict) if naive => workflow.override_and_continue(
                         cell.clock_s,
                         format!("naive strategy: no corrections (the GFS would have decided {})", verdict.summary()),
-                    )?;
-                } else {
-                    workflow.checks_done(cell.clock_s, &results)?;
-                }
+                    )?,
+                    Some(verdict @ Instruction::Stop { .. }) => workflow.override_and_continue(
+                        cell.clock_s,
+                        format!("experimenter: every step is produced for its samples (the GFS would have decided {})", verdict.summary()),
+                    )?,
+                    _ => workflow.checks_done(cell.clock_s, &results)?,
+                };
             }
             Instruction::Finished | Instruction::Stop { .. } => break,
         }

@@ -360,6 +360,12 @@ pub struct StrategySpec {
     /// at the design, 1 at the middle of the band, a negative value below the design (the
     /// corrections, measured, then lay the rest).
     pub first_pass_aim: f64,
+    /// The experimenter overrides the GFS's stops for human intervention (too much
+    /// material, no convergence, open time) and goes on with the next step, to obtain
+    /// samples of every step of a panel, as the study's robotic samples were made; every
+    /// override is logged with the GFS's reason. A stop for unusable sensor data is never
+    /// overridden.
+    pub override_stops: bool,
 }
 
 impl Default for StrategySpec {
@@ -371,6 +377,7 @@ impl Default for StrategySpec {
             steps: vec!["I".into(), "II".into(), "III".into(), "IV".into()],
             compare_naive: false,
             first_pass_aim: 0.5,
+            override_stops: false,
         }
     }
 }

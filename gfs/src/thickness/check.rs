@@ -144,9 +144,9 @@ pub struct Region {
     /// deposit varies across its raster; the fifth is an assumption): the middle of the
     /// lifts that do best, in 0.1 mm steps from the nozzle's thinnest deposit to what lifts
     /// the region's deepest cell to the target. 0 where no such lift gains area over not
-    /// spraying (the region is then not actionable: spraying would push more of its
-    /// surroundings over the threshold than it brings in); NaN for other classes and for
-    /// regions too small to act on.
+    /// spraying (spraying would push more of its surroundings over the threshold than it
+    /// brings in: [`Action::Uncorrectable`]); NaN for other classes and for regions too
+    /// small to act on.
     pub lift_m: f64,
     /// Whether it reaches the minimum area and so triggers an action.
     pub actionable: bool,
@@ -179,6 +179,16 @@ pub enum Action {
         missing_thickness_m: f64,
         /// Why.
         reason: Infeasible,
+    },
+    /// Material is missing over at least a footprint, but every lift the nozzle can lay
+    /// would push more of the cells the spray reaches over the upper threshold than it
+    /// brings into tolerance ([`Region::lift_m`] is 0): a correction cannot help, a human
+    /// decides.
+    Uncorrectable {
+        /// Index into [`ThicknessReport::regions`].
+        region: usize,
+        /// Mean thickness missing to reach the target, metres.
+        missing_thickness_m: f64,
     },
     /// Too much material: stop for human intervention.
     StopForHuman {
@@ -323,6 +333,9 @@ fn check(
     let mut actions = Vec::new();
     for (index, r) in regions.iter().enumerate().filter(|(_, r)| r.actionable) {
         actions.push(match r.class {
+            ThicknessClass::TooLittle if r.lift_m == 0.0 => {
+                Action::Uncorrectable { region: index, missing_thickness_m: target - r.mean_value_m }
+            }
             ThicknessClass::TooLittle => {
                 let missing = target - r.mean_value_m;
                 match deposition.setting_for(r.lift_m, &config.nozzle) {
@@ -336,7 +349,7 @@ fn check(
             _ => Action::Rescan { region: index },
         });
     }
-    let decision = if actions.iter().any(|a| matches!(a, Action::StopForHuman { .. } | Action::CannotSpray { .. })) {
+    let decision = if actions.iter().any(|a| matches!(a, Action::StopForHuman { .. } | Action::CannotSpray { .. } | Action::Uncorrectable { .. })) {
         Decision::StopForHuman
     } else if actions.iter().any(|a| matches!(a, Action::SprayMore { .. })) {
         Decision::SprayMore
@@ -474,16 +487,14 @@ fn regions(
             } else {
                 value_summary(grid, &cells, values, class == ThicknessClass::TooMuch, geometry.area_m2)
             };
-            let mut actionable = geometry.area_m2 >= config.min_region_area_m2;
+            let actionable = geometry.area_m2 >= config.min_region_area_m2;
             let lift_m = if actionable && class == ThicknessClass::TooLittle {
                 let reach = (config.correction_reach_m / grid.cell_size_m()).floor() as isize;
-                let l = if reach > 0 {
+                if reach > 0 {
                     best_lift(&reached_values(grid, &cells, values, reach), config, thinnest_m, target - extreme)
                 } else {
                     target - near
-                };
-                actionable = l > 0.0;
-                l
+                }
             } else {
                 f64::NAN
             };
@@ -563,10 +574,11 @@ mod tests {
         // (In 0.1 mm steps; the 4 mm deficit in single precision is a hair deeper.)
         assert!((region.lift_m - 0.00225).abs() < 0.6e-4, "lift {}", region.lift_m);
         assert!((deposited.expect("a correction") - region.lift_m).abs() < 1e-9);
-        // A taller strip 2.9 mm up: every lift loses more of it than it brings in.
+        // A taller strip 2.9 mm up: every lift loses more of it than it brings in. The
+        // deficit stays, large enough to act on, and no correction can help: a human decides.
         let (region, deposited, decision) = run(values(0.0029, 8, 10), &reach);
         assert_eq!(region.lift_m, 0.0);
-        assert!(!region.actionable && deposited.is_none() && decision == Decision::Continue);
+        assert!(region.actionable && deposited.is_none() && decision == Decision::StopForHuman);
         let bad = ThicknessConfig { correction_reach_m: f64::NAN, ..config };
         let v = values(0.001, 5, 3);
         assert!(check(&grid, v.clone(), vec![0.0; v.len()], CheckMode::Deviation, &bad, &relation).is_err());
