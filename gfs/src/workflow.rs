@@ -121,11 +121,18 @@ pub enum StopReason {
         /// Area of the regions with too much material, square metres.
         area_m2: f64,
     },
-    /// Material is missing but no nozzle setting within limits deposits it, or any
-    /// correction would push more of its surroundings over the upper threshold.
+    /// Material is missing but no nozzle setting within limits deposits it.
     CannotCorrect {
         /// Mean thickness missing in the worst such region, metres.
         missing_m: f64,
+    },
+    /// Material is missing over at least a footprint, but any correction would push more
+    /// of the surroundings it reaches over the upper threshold than it brings in.
+    Uncorrectable {
+        /// Mean thickness missing in the worst such region, metres.
+        missing_m: f64,
+        /// Area of those regions, square metres.
+        area_m2: f64,
     },
     /// The checks did not pass within the allowed iterations.
     NoConvergence {
@@ -406,7 +413,7 @@ impl Workflow {
                 return Ok(self.rework(time_s, step, regions, reason));
             }
         }
-        Ok(self.advance(time_s, step))
+        Ok(self.advance(time_s, step, None))
     }
 
     /// The operator overrides the checks' outcome and goes on with the next step (a cell run
@@ -419,12 +426,7 @@ impl Workflow {
                 got: "an override of the checks",
             });
         };
-        let step_before = self.log.len();
-        self.advance(time_s, step);
-        if let Some(d) = self.log.get_mut(step_before) {
-            d.reason = format!("{reason}; {}", d.reason);
-        }
-        Ok(&self.current)
+        Ok(self.advance(time_s, step, Some(reason)))
     }
 
     fn decide(&mut self, time_s: f64, instruction: Instruction, reason: String) {
@@ -451,6 +453,10 @@ impl Workflow {
             ),
             StopReason::CannotCorrect { missing_m } => format!(
                 "{:.1} mm missing cannot be deposited by any nozzle setting within limits",
+                missing_m * 1e3
+            ),
+            StopReason::Uncorrectable { missing_m, area_m2 } => format!(
+                "{:.1} mm missing on {area_m2:.4} m² that no correction can lay without putting more of the surroundings over the upper threshold",
                 missing_m * 1e3
             ),
             StopReason::NoConvergence { iterations } => {
@@ -505,21 +511,19 @@ impl Workflow {
         &self.current
     }
 
-    fn advance(&mut self, time_s: f64, step: ProductionStep) -> &Instruction {
+    /// Goes on after `step`: its checks passed, or an operator's `overridden` reason.
+    fn advance(&mut self, time_s: f64, step: ProductionStep, overridden: Option<String>) -> &Instruction {
+        let why = overridden.unwrap_or_else(|| format!("step {} passed its checks", step.name()));
         let Some(next) = step.next() else {
-            self.decide(time_s, Instruction::Finished, "every step done and every check passed".to_owned());
+            let reason = format!("{why}: every step done");
+            self.decide(time_s, Instruction::Finished, reason);
             return &self.current;
         };
         if let Some(reason) = self.open_time_exceeded(time_s, next) {
             return self.stop(time_s, next, reason);
         }
         self.iteration = 0;
-        let reason = format!(
-            "step {} passed its checks: go on with step {} ({})",
-            step.name(),
-            next.name(),
-            next.description()
-        );
+        let reason = format!("{why}: go on with step {} ({})", next.name(), next.description());
         self.decide(time_s, Instruction::Work { step: next }, reason);
         &self.current
     }
@@ -527,25 +531,25 @@ impl Workflow {
 
 /// The stop reason of a thickness report whose decision is to stop.
 fn thickness_stop_reason(report: &ThicknessReport) -> StopReason {
-    let mut excess: Option<(f64, f64)> = None;
-    let mut missing: Option<f64> = None;
+    // The largest value and the summed area of the regions behind one kind of stop.
+    let worst = |current: Option<(f64, f64)>, value: f64, region: usize| {
+        let (v, a) = current.unwrap_or((f64::NEG_INFINITY, 0.0));
+        Some((v.max(value), a + report.regions[region].area_m2))
+    };
+    let (mut excess, mut missing, mut uncorrectable) = (None, None, None);
     for action in &report.actions {
-        match action {
-            Action::StopForHuman { region, excess_thickness_m } => {
-                let area = report.regions[*region].area_m2;
-                let (e, a) = excess.unwrap_or((f64::NEG_INFINITY, 0.0));
-                excess = Some((e.max(*excess_thickness_m), a + area));
-            }
-            Action::CannotSpray { missing_thickness_m, .. } | Action::Uncorrectable { missing_thickness_m, .. } => {
-                missing = Some(missing.map_or(*missing_thickness_m, |m: f64| m.max(*missing_thickness_m)));
-            }
+        match *action {
+            Action::StopForHuman { region, excess_thickness_m } => excess = worst(excess, excess_thickness_m, region),
+            Action::CannotSpray { region, missing_thickness_m, .. } => missing = worst(missing, missing_thickness_m, region),
+            Action::Uncorrectable { region, missing_thickness_m } => uncorrectable = worst(uncorrectable, missing_thickness_m, region),
             _ => {}
         }
     }
-    match (excess, missing) {
-        (Some((excess_m, area_m2)), _) => StopReason::TooMuchMaterial { excess_m, area_m2 },
-        (None, Some(missing_m)) => StopReason::CannotCorrect { missing_m },
-        (None, None) => StopReason::CannotCorrect { missing_m: f64::NAN },
+    match (excess, missing, uncorrectable) {
+        (Some((excess_m, area_m2)), _, _) => StopReason::TooMuchMaterial { excess_m, area_m2 },
+        (None, Some((missing_m, _)), _) => StopReason::CannotCorrect { missing_m },
+        (None, None, Some((missing_m, area_m2))) => StopReason::Uncorrectable { missing_m, area_m2 },
+        (None, None, None) => StopReason::CannotCorrect { missing_m: f64::NAN },
     }
 }
 
@@ -710,7 +714,7 @@ mod tests {
         let results = CheckResults { thickness: Some(&thin), surface: Some(&s), sensor_problem: None };
         assert!(matches!(
             cycle(&mut w, 100.0, &results),
-            Instruction::Stop { step: ProductionStep::I, reason: StopReason::CannotCorrect { missing_m } } if *missing_m == 0.003
+            Instruction::Stop { step: ProductionStep::I, reason: StopReason::Uncorrectable { missing_m, area_m2 } } if *missing_m == 0.003 && *area_m2 == 0.01
         ));
     }
 
