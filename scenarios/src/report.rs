@@ -521,13 +521,18 @@ impl Report {
                 );
             }
         }
+        let steps = self.timing.steps.values();
+        let simulating: f64 = steps.clone().map(|t| t.acquisition_wall_s).sum();
+        let gfs: f64 = steps.map(|t| t.averaging_wall_s + t.thickness_wall_s + t.surface_wall_s).sum();
         let _ = writeln!(
             s,
-            "  {} decision(s); simulated {:.1} min; wall {:.1} s (commissioning {:.1} s)",
+            "  {} decision(s); simulated {:.1} min; wall {:.1} s (commissioning {:.1} s, ToF frames of the scans {:.1} s, GFS checks {:.1} s)",
             self.decisions.len(),
             self.timing.simulated_s / 60.0,
             self.timing.total_wall_s,
-            self.timing.commissioning_wall_s
+            self.timing.commissioning_wall_s,
+            simulating,
+            gfs
         );
         s
     }
