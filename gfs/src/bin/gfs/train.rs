@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use gfs::features::{Method, compute_features};
+use gfs::quality::{QualityOptions, held_out_confusion};
 use gfs::steps::CheckedStep;
 use gfs::training::{LabelledImage, TrainingOptions, train_surface_model};
 
@@ -58,6 +59,9 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         anyhow::anyhow!("{e} (scans: {})", args.images)
     })?;
     outcome.model.save(&args.out)?;
+    // The surface check's bilateral filter on the held-out pixels (with its defaults).
+    let [_, filtered] = held_out_confusion(&outcome.model, &labelled, &outcome.held_out, &QualityOptions::default())
+        .context("scoring the held-out pixels after the bilateral filter")?;
     let report = serde_json::json!({
         "model": args.out.display().to_string(),
         "step": args.step,
@@ -68,6 +72,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         "anova_f": outcome.anova_f,
         "search": outcome.search.iter().map(|(p, s)| serde_json::json!({"params": p, "validation_accuracy": s})).collect::<Vec<_>>(),
         "test": outcome.model.validation,
+        "test_accuracy_after_bilateral_filter": filtered.balanced_accuracy(),
         "comparison": outcome.comparison,
     });
     println!("{}", serde_json::to_string_pretty(&report)?);
