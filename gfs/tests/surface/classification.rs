@@ -113,6 +113,41 @@ fn held_out_pixels_are_scored_again_after_the_bilateral_filter() {
 }
 
 #[test]
+fn gfs_train_writes_the_model_and_reports_the_held_out_accuracy_before_and_after_the_filter() {
+    // The two synthetic scans written as `gfs train` reads them: depth, reflectance, meta, labels.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let layouts: [fn(f64, f64) -> bool; 2] = [|x, _| x > 0.0, |x, y| (x * x + y * y).sqrt() < 0.03];
+    let (mut scans, mut labels) = (Vec::new(), Vec::new());
+    for (i, layout) in layouts.iter().enumerate() {
+        let (cloud, reflectance, label, k) = labelled_scan(i as u64, layout);
+        let scan = dir.path().join(format!("scan{i}"));
+        std::fs::create_dir_all(&scan).expect("mkdir");
+        let depth = Image::new(k.width, k.height, cloud.points.iter().map(|p| p.z).collect()).expect("size");
+        gfs::io::npy::write_image(&scan.join("depth.npy"), &depth).expect("write");
+        gfs::io::npy::write_image(&scan.join("reflectance.npy"), &reflectance).expect("write");
+        std::fs::write(scan.join("meta.json"), serde_json::to_string(&k).expect("json")).expect("write");
+        let label_path = dir.path().join(format!("labels{i}.npy"));
+        gfs::io::npy::write_image(&label_path, &label).expect("write");
+        scans.push(scan.display().to_string());
+        labels.push(label_path.display().to_string());
+    }
+    let model = dir.path().join("model.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gfs"))
+        .args(["train", "--step", "I", "--radius", "6mm", "--iterations", "2", "--images", &scans.join(","), "--labels", &labels.join(",")])
+        .arg("--out")
+        .arg(&model)
+        .output()
+        .expect("runs gfs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("a JSON report");
+    let before = report["test"]["accuracy"].as_f64().expect("held-out accuracy");
+    let after = report["test_accuracy_after_bilateral_filter"].as_f64().expect("accuracy after the filter");
+    eprintln!("gfs train, synthetic step I: held out {before:.4} before, {after:.4} after the bilateral filter");
+    assert!(before > 0.9 && after > 0.9, "{report:#}");
+    assert!(SurfaceModel::load(&model, Some(CheckedStep::I)).is_ok());
+}
+
+#[test]
 fn knn_and_svm_are_scored_on_the_forests_rows() {
     let set = training_set();
     let labelled: Vec<LabelledImage> = set.iter().map(|(f, l)| LabelledImage { features: f, labels: l }).collect();
