@@ -1,24 +1,32 @@
-//! Classifier transfer (the analogue of the study's Table 5), step I only: classifiers trained on
-//! manual flat samples score best on their own held-out pixels, lose accuracy on the
-//! robot-sprayed panels, and land near the study's accuracies. The study's further
-//! ordering, robotic flat above robotic irregular, is not asserted: the simulator does not
-//! reproduce it for I (0.671 flat vs 0.746 irregular in the shipped scenario: the robotic
-//! panels are 1-2 % undesired, mostly specks and isolated lumps; README, Limitations).
+//! Classifier transfer (the analogue of the study's Table 5), steps I and II: classifiers
+//! trained on manual flat samples score best on their own held-out pixels, lose accuracy on
+//! the robot-sprayed panels, and land near the study's accuracies. The study's full ordering,
+//! manual above robotic flat above robotic irregular, is asserted for II; for I the simulator
+//! does not reproduce robotic flat above robotic irregular (0.671 flat vs 0.746 irregular in
+//! the shipped scenario: the robotic panels are 1-2 % undesired, mostly specks and isolated
+//! lumps; README, Limitations), so only manual above both is.
 
 use spraycell_tests::{ci_size, load, run};
 
 #[test]
-fn accuracy_falls_from_manual_samples_to_robotic_panels() {
-    // The shipped scenario's 20 manual samples and panels; fewer frames, step I only.
+fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_flat_to_irregular() {
+    // The shipped scenario's 20 manual samples and panels; fewer frames, steps I and II.
     let mut edits = ci_size();
     edits.retain(|(key, _)| *key != "scan.frames");
     edits.push(("scan.frames", toml::Value::Integer(10)));
-    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into()])));
+    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into(), "II".into()])));
     let report = run(&load("classifier_transfer", &edits));
-    let sets = &report.classification["I"];
-    let accuracy = |set: &str| sets.get(set).unwrap_or_else(|| panic!("no {set} score: {sets:#?}")).accuracy_before;
-    let (manual, flat, irregular) = (accuracy("manual_flat_validation"), accuracy("robotic_flat"), accuracy("robotic_irregular"));
-    eprintln!("classifier I: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
+    let accuracies = |step: &str| {
+        let sets = &report.classification[step];
+        let accuracy = |set: &str| sets.get(set).unwrap_or_else(|| panic!("no {set} score for {step}: {sets:#?}")).accuracy_before;
+        let scores = (accuracy("manual_flat_validation"), accuracy("robotic_flat"), accuracy("robotic_irregular"));
+        eprintln!("classifier {step}: manual {:.3}, robotic flat {:.3}, robotic irregular {:.3}", scores.0, scores.1, scores.2);
+        scores
+    };
+    // Compaction: the study's ordering (this reduced run: 0.963 > 0.880 > 0.834).
+    let (manual, flat, irregular) = accuracies("II");
+    assert!(manual > flat && flat > irregular, "II: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
+    let (manual, flat, irregular) = accuracies("I");
     // Balanced accuracy of two classes: 0.5 is chance.
     assert!(manual > 0.6, "manual validation {manual:.3}");
     assert!(manual > flat && manual > irregular, "manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
