@@ -299,7 +299,8 @@ fn from_order_key(key: i32) -> f32 {
 /// The median of ascending `sorted` values and their median absolute deviation from it.
 /// The deviations of the values below the median fall and those above rise along `sorted`,
 /// so the deviations' median comes from merging the two runs outwards from the median:
-/// one sort per pixel instead of two selections.
+/// one sort per pixel instead of two selections. `sorted` is not empty (a pixel needs at
+/// least one valid frame).
 fn median_and_mad(sorted: &[f32]) -> (f32, f32) {
     let mid = sorted.len() / 2;
     let middle = |values: &mut dyn Iterator<Item = f32>| {

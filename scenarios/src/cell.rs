@@ -137,7 +137,8 @@ pub struct WorkOutcome {
 pub struct Shot {
     /// Index of the camera in the rig.
     pub camera: usize,
-    /// The frames, metadata (reported intrinsics) and ground truth.
+    /// The frames, metadata (reported intrinsics) and ground truth (from a scan, without
+    /// the cell ids, which the scan's [`ScannedView`] keeps).
     pub acquisition: Acquisition,
     /// The flange pose the controller reported (nominal kinematics).
     pub reported_base_from_tool0: Isometry3<f64>,
