@@ -18,6 +18,7 @@ use crate::camera::{CameraError, Intrinsics};
 use crate::depth_compensation::{DepthCompensation, DepthCompensationError};
 use crate::frame::RawFrame;
 use crate::image::Image;
+use crate::multipath::MultipathCorrection;
 use crate::reflectance::ReflectanceCalibration;
 
 /// Errors of georeferencing.
@@ -84,6 +85,9 @@ pub struct CameraModel {
     pub reflectance: Option<ReflectanceCalibration>,
     /// Pixel distance for normal estimation (central differences), pixels.
     pub normal_stencil_px: usize,
+    /// One-bounce multipath correction from the measured surface, if enabled (it needs
+    /// the reflectance calibration).
+    pub multipath: Option<MultipathCorrection>,
     grid: Vec<[f32; 2]>,
 }
 
@@ -104,6 +108,7 @@ impl CameraModel {
             depth_compensation: None,
             reflectance: None,
             normal_stencil_px: 2,
+            multipath: None,
             grid,
         })
     }
@@ -129,6 +134,13 @@ impl CameraModel {
     #[must_use]
     pub fn with_reflectance(mut self, calibration: ReflectanceCalibration) -> Self {
         self.reflectance = Some(calibration);
+        self
+    }
+
+    /// Adds the one-bounce multipath correction (applied when the model also has a
+    /// reflectance calibration: the correction weighs each surface patch by its reflectance).
+    pub fn with_multipath_correction(mut self, correction: MultipathCorrection) -> Self {
+        self.multipath = Some(correction);
         self
     }
 }
@@ -207,7 +219,7 @@ pub fn georeference(
         c.apply(&mut depth, conditions.temperature_c)
             .map_err(|source| GeorefError::DepthCompensation { camera_id: camera.camera_id.clone(), cause: source })?;
     }
-    let points_camera: Vec<Vector3<f32>> = depth
+    let mut points_camera: Vec<Vector3<f32>> = depth
         .data
         .par_iter()
         .zip(&camera.grid)
@@ -218,19 +230,22 @@ pub fn georeference(
     let translation = base_from_camera.translation.vector.cast::<f32>();
     let stencil = camera.normal_stencil_px.max(1);
     // One pass per pixel: the base-frame point, the range and the measured incidence.
-    let (points_base, (range_m, cos_incidence)): PerPixel = (0..w * h)
-        .into_par_iter()
-        .map(|i| {
-            let p = points_camera[i];
-            if !p.x.is_finite() {
-                return (Point3::new(f32::NAN, f32::NAN, f32::NAN), (f32::NAN, f32::NAN));
-            }
-            let range = p.norm();
-            let n = local_normal(&points_camera, w, h, stencil, i);
-            let cos = (p.dot(&n).abs() / range).min(1.0);
-            (Point3::from(rotation * p + translation), (range, cos))
-        })
-        .unzip();
+    let per_pixel = |points_camera: &[Vector3<f32>]| -> PerPixel {
+        (0..w * h)
+            .into_par_iter()
+            .map(|i| {
+                let p = points_camera[i];
+                if !p.x.is_finite() {
+                    return (Point3::new(f32::NAN, f32::NAN, f32::NAN), (f32::NAN, f32::NAN));
+                }
+                let range = p.norm();
+                let n = local_normal(points_camera, w, h, stencil, i);
+                let cos = (p.dot(&n).abs() / range).min(1.0);
+                (Point3::from(rotation * p + translation), (range, cos))
+            })
+            .unzip()
+    };
+    let (mut points_base, (mut range_m, mut cos_incidence)) = per_pixel(&points_camera);
     let reflectance = match &camera.reflectance {
         Some(cal) => {
             let exposure_us = conditions.exposure_us.unwrap_or(f64::NAN);
@@ -243,6 +258,18 @@ pub fn georeference(
         }
         None => None,
     };
+    if let (Some(correction), Some(rho)) = (&camera.multipath, &reflectance) {
+        // Normals at the scale of the correction's receivers: the light that bounces sees
+        // the surface's form, not its pixel-scale texture.
+        let normals = local_normals(&points_camera, w, h, correction.receiver_stride_px.max(1));
+        let bias = correction.range_bias(&points_camera, &normals, rho, &camera.intrinsics);
+        points_camera.par_iter_mut().zip(&bias).for_each(|(p, b)| {
+            if b.is_finite() {
+                *p *= 1.0 - b / p.norm();
+            }
+        });
+        (points_base, (range_m, cos_incidence)) = per_pixel(&points_camera);
+    }
     Ok(GeoView {
         camera_id: camera.camera_id.clone(),
         camera_origin_base: Some(Point3::from(base_from_camera.translation.vector)),

@@ -29,6 +29,7 @@ pub mod image;
 pub mod io;
 pub mod metrics;
 pub mod model_file;
+pub mod multipath;
 pub mod plot;
 pub mod pose;
 pub mod postprocess;

@@ -272,7 +272,12 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
                     Some(h) => h.calibration.tool0_from_camera,
                     None => c.tool0_from_camera_nominal,
                 };
-                let model = CameraModel::new(&c.name, intrinsics, mount)?.with_reflectance(reflectance.clone());
+                let mut model = CameraModel::new(&c.name, intrinsics, mount)?.with_reflectance(reflectance.clone());
+                if scenario.gfs.multipath_correction {
+                    // The operating mode the cell configured gives the modulation frequencies.
+                    let frequencies = c.camera.config().mode.modulation_hz().to_vec();
+                    model = model.with_multipath_correction(gfs::multipath::MultipathCorrection::new(frequencies));
+                }
                 Ok(match depth.get(i).filter(|_| calibrated) {
                     Some(d) => model.with_depth_compensation(d.compensation.clone())?,
                     None => model,

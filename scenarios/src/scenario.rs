@@ -510,6 +510,9 @@ pub struct GfsSpec {
     pub footprint_m2: f64,
     /// Spatial sigma of the bilateral filter of the class probabilities, pixels.
     pub bilateral_sigma_px: f64,
+    /// Correct each view's one-bounce multipath from its own measured surface
+    /// (`gfs::multipath`) with the cameras' modulation frequencies. Off by default.
+    pub multipath_correction: bool,
     /// The decision logic's limits.
     pub workflow: gfs::workflow::WorkflowConfig,
 }
@@ -529,6 +532,7 @@ impl Default for GfsSpec {
             wet_min_incidence_deg: 10.0,
             footprint_m2: 2.5e-3,
             bilateral_sigma_px: gfs::quality::QualityOptions::default().bilateral_sigma_px,
+            multipath_correction: false,
             workflow: gfs::workflow::WorkflowConfig::default(),
         }
     }
