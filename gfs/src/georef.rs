@@ -382,4 +382,47 @@ mod tests {
             Err(GeorefError::SizeMismatch { .. })
         ));
     }
+
+    #[test]
+    fn the_multipath_correction_leaves_a_plane_alone_and_shortens_a_valley() {
+        let (w, h) = (128, 96);
+        let k = Intrinsics { width: w, height: h, fx: 110.0, fy: 110.0, cx: 63.5, cy: 47.5, distortion: BrownConrady::default() };
+        // Reflectance = intensity: a calibration with every coefficient 0.
+        let unit = ReflectanceCalibration {
+            coefficients: [0.0; 6],
+            exposure_exponent: 0.0,
+            fitted_range_m: (0.2, 2.0),
+            fitted_max_incidence_rad: 1.4,
+            rms_log_residual: 0.0,
+            samples: 0,
+        };
+        let camera = CameraModel::new("cam0", k.clone(), Isometry3::identity()).expect("camera").with_reflectance(unit);
+        let corrected = camera.clone().with_multipath_correction(MultipathCorrection::new(vec![120e6, 90e6]));
+        let conditions = ViewConditions { temperature_c: None, exposure_us: Some(1000.0) };
+        let view = |camera: &CameraModel, depth: Image<f32>| {
+            let frame = AveragedFrame::from_depth(depth, 0.2e-3, Some(Image::filled(w, h, 0.5)));
+            georeference(camera, &frame, &Isometry3::identity(), &conditions).expect("georef")
+        };
+        let plane = Image::filled(w, h, 0.4f32);
+        assert_eq!(view(&camera, plane.clone()).range_m, view(&corrected, plane).range_m);
+        // A V valley 0.1 m deep along the image's y axis, walls at 45 deg, wider than the
+        // correction's normal stencil.
+        let valley: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let u = ((i % w) as f64 - k.cx) / k.fx;
+                let mut z = 0.4;
+                for _ in 0..60 {
+                    z = 0.4 + (0.1 - (u * z).abs()).max(0.0);
+                }
+                z as f32
+            })
+            .collect();
+        let valley = Image::new(w, h, valley).expect("size");
+        let (before, after) = (view(&camera, valley.clone()), view(&corrected, valley));
+        // The walls of the centre row, either side of the bottom (columns 64 +- 8..20).
+        let walls: Vec<usize> = (8..20).flat_map(|d| [h / 2 * w + 64 + d, h / 2 * w + 63 - d]).collect();
+        let shortened = walls.iter().filter(|&&i| after.range_m[i] < before.range_m[i] - 1e-5).count();
+        assert_eq!(shortened, walls.len(), "the valley's walls read long and are corrected");
+        assert!(after.range_m.iter().zip(&before.range_m).all(|(a, b)| a <= b), "the correction only shortens");
+    }
 }

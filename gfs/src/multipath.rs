@@ -21,7 +21,8 @@
 //!
 //! Stated limits: one bounce, Lambertian, no visibility test between patch and receiver
 //! (exact for one concave valley, an overestimate behind occluders), `d²` clamped to the
-//! patch's area. The simulator's multipath model is the same physics, so in the twin this
+//! patch's area; the normals come from points a receiver stride apart, so relief narrower
+//! than that (8 px, about 6 mm at 0.4 m) does not light itself here. The simulator's multipath model is the same physics, so in the twin this
 //! correction shows its best case; on real hardware the residual is larger.
 
 use nalgebra::Vector3;
