@@ -396,7 +396,7 @@ mod tests {
             rms_log_residual: 0.0,
             samples: 0,
         };
-        let camera = CameraModel::new("cam0", k.clone(), Isometry3::identity()).expect("camera").with_reflectance(unit);
+        let camera = CameraModel::new("cam0", k, Isometry3::identity()).expect("camera").with_reflectance(unit);
         let corrected = camera.clone().with_multipath_correction(MultipathCorrection::new(vec![120e6, 90e6]));
         let conditions = ViewConditions { temperature_c: None, exposure_us: Some(1000.0) };
         let view = |camera: &CameraModel, depth: Image<f32>| {
