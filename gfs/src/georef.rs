@@ -67,6 +67,14 @@ pub enum GeorefError {
         /// Camera.
         camera_id: String,
     },
+    /// The multipath correction cannot be set up.
+    #[error("camera {camera_id}: multipath correction: {reason}")]
+    Multipath {
+        /// Camera.
+        camera_id: String,
+        /// What is missing or invalid.
+        reason: String,
+    },
 }
 
 /// Everything the GFS knows about one camera: its id, intrinsics, hand–eye transform and
@@ -137,11 +145,20 @@ impl CameraModel {
         self
     }
 
-    /// Adds the one-bounce multipath correction (applied when the model also has a
-    /// reflectance calibration: the correction weighs each surface patch by its reflectance).
-    pub fn with_multipath_correction(mut self, correction: MultipathCorrection) -> Self {
+    /// Adds the one-bounce multipath correction. The model must already have its
+    /// reflectance calibration (the correction weighs each surface patch by its
+    /// reflectance), and the frequencies must be one or two positive values.
+    pub fn with_multipath_correction(mut self, correction: MultipathCorrection) -> Result<Self, GeorefError> {
+        let fail = |reason: String| GeorefError::Multipath { camera_id: self.camera_id.clone(), reason };
+        if self.reflectance.is_none() {
+            return Err(fail("it needs the camera's reflectance calibration".to_owned()));
+        }
+        let f = &correction.modulation_hz;
+        if !(1..=2).contains(&f.len()) || !f.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(fail(format!("modulation frequencies {f:?} Hz: expected one or two positive values")));
+        }
         self.multipath = Some(correction);
-        self
+        Ok(self)
     }
 }
 
@@ -258,6 +275,7 @@ pub fn georeference(
         }
         None => None,
     };
+    // `with_multipath_correction` ensures the reflectance is there.
     if let (Some(correction), Some(rho)) = (&camera.multipath, &reflectance) {
         // Normals at the scale of the correction's receivers: the light that bounces sees
         // the surface's form, not its pixel-scale texture.
@@ -397,7 +415,13 @@ mod tests {
             samples: 0,
         };
         let camera = CameraModel::new("cam0", k, Isometry3::identity()).expect("camera").with_reflectance(unit);
-        let corrected = camera.clone().with_multipath_correction(MultipathCorrection::new(vec![120e6, 90e6]));
+        let corrected = camera.clone().with_multipath_correction(MultipathCorrection::new(vec![120e6, 90e6])).expect("valid");
+        // Without a reflectance calibration, or without usable frequencies: a clear error.
+        let bare = CameraModel::new("cam0", k, Isometry3::identity()).expect("camera");
+        let err = bare.with_multipath_correction(MultipathCorrection::new(vec![120e6])).expect_err("no reflectance");
+        assert!(err.to_string().contains("reflectance calibration"), "{err}");
+        let err = camera.clone().with_multipath_correction(MultipathCorrection::new(vec![])).expect_err("no frequency");
+        assert!(err.to_string().contains("modulation frequencies"), "{err}");
         let conditions = ViewConditions { temperature_c: None, exposure_us: Some(1000.0) };
         let view = |camera: &CameraModel, depth: Image<f32>| {
             let frame = AveragedFrame::from_depth(depth, 0.2e-3, Some(Image::filled(w, h, 0.5)));

@@ -22,8 +22,9 @@
 //! Stated limits: one bounce, Lambertian, no visibility test between patch and receiver
 //! (exact for one concave valley, an overestimate behind occluders), `d²` clamped to the
 //! patch's area; the normals come from points a receiver stride apart, so relief narrower
-//! than that (8 px, about 6 mm at 0.4 m) does not light itself here. The simulator's multipath model is the same physics, so in the twin this
-//! correction shows its best case; on real hardware the residual is larger.
+//! than that (8 px, about 6 mm at 0.4 m) does not light itself here. The simulator's
+//! multipath model is the same physics, so in the twin this correction shows its best
+//! case; on real hardware the residual is larger.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -38,9 +39,12 @@ const SPEED_OF_LIGHT_M_PER_S: f64 = 299_792_458.0;
 pub struct MultipathCorrection {
     /// The camera's modulation frequencies, Hz (one or two, from its operating mode).
     pub modulation_hz: Vec<f64>,
-    /// Pixel stride of the receivers (the bias is interpolated in between). Default 8.
+    /// Pixel stride of the receivers (the bias is interpolated in between). Default 8, as
+    /// the simulator's multipath renderer; an assumption that indirect light varies little
+    /// over 8 px (about 6 mm at 0.4 m).
     pub receiver_stride_px: usize,
-    /// Pixel stride of the source patches. Default 16.
+    /// Pixel stride of the source patches. Default 16 (1200 patches at 640 × 480), as the
+    /// simulator's; an assumption that balances cost (receivers × patches) and detail.
     pub source_stride_px: usize,
 }
 

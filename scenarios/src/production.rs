@@ -276,7 +276,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
                 if scenario.gfs.multipath_correction {
                     // The operating mode the cell configured gives the modulation frequencies.
                     let frequencies = c.camera.config().mode.modulation_hz().to_vec();
-                    model = model.with_multipath_correction(gfs::multipath::MultipathCorrection::new(frequencies));
+                    model = model.with_multipath_correction(gfs::multipath::MultipathCorrection::new(frequencies))?;
                 }
                 Ok(match depth.get(i).filter(|_| calibrated) {
                     Some(d) => model.with_depth_compensation(d.compensation.clone())?,

@@ -70,8 +70,8 @@ impl Recording {
         Ok(())
     }
 
-    /// A scan and its checks: camera frusta and the GFS's averaged images of the last pose, the fused
-    /// thickness map and the quality labels on the part, and the check's metrics.
+    /// A scan and its checks: camera frusta and the GFS's averaged images of the last pose,
+    /// the fused thickness map and the quality labels on the part, and the check's metrics.
     pub fn log_scan(
         &self,
         cell: &Cell,
