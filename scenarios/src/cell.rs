@@ -20,7 +20,7 @@ use sim::material::{Layer, MaterialState};
 use sim::tof::{Acquisition, CameraMeta, Material, Rig, Scene, SceneObject, Shape, ThermalState};
 use sim::tool_path::TimedPose;
 
-use crate::scenario::{MouldKind, Scenario};
+use crate::scenario::{MouldKind, ProcessSpec, Scenario};
 use gfs::steps::ProductionStep;
 
 /// Joint configuration the arm starts from and returns to between tasks: wrist above the
@@ -330,6 +330,18 @@ impl Cell {
         }
     }
 
+    /// The whole panel, world x/y.
+    pub fn panel_area(&self) -> Area {
+        let c = self.base_from_panel.translation.vector;
+        let [hx, hy] = self.size_m.map(|s| 0.5 * s);
+        Area {
+            min_x_m: c.x - hx,
+            max_x_m: c.x + hx,
+            min_y_m: c.y - hy,
+            max_y_m: c.y + hy,
+        }
+    }
+
     /// The default pass setting of a step from the scenario's process section.
     pub fn default_setting(&self, step: ProductionStep) -> PassSetting {
         let p = &self.scenario.process;
@@ -357,6 +369,20 @@ impl Cell {
     /// material along the true TCP path. Advances the clock by the robot time.
     /// With a `mask`, the spray gun is open only over it (spraying steps).
     pub fn work(&mut self, step: ProductionStep, area: Option<Area>, setting: PassSetting, mask: Option<&SprayMask>) -> Result<WorkOutcome> {
+        let process = self.scenario.process.clone();
+        self.work_with(step, area, setting, mask, &process)
+    }
+
+    /// [`Cell::work`] with other tools than the scenario's (`process`'s nozzle, roller and
+    /// trowel): a tool set up badly on purpose, for the deliberate defects of sample panels.
+    pub fn work_with(
+        &mut self,
+        step: ProductionStep,
+        area: Option<Area>,
+        setting: PassSetting,
+        mask: Option<&SprayMask>,
+        process: &ProcessSpec,
+    ) -> Result<WorkOutcome> {
         let tool = Self::tool(step);
         let overspray = self.overspray_m(step, setting);
         let spec = RasterSpec {
@@ -398,7 +424,7 @@ impl Cell {
             match step {
                 ProductionStep::I | ProductionStep::III => {
                     let layer = if step == ProductionStep::I { Layer::Gfrc } else { Layer::Concrete };
-                    let mut nozzle = self.scenario.process.spray.nozzle.clone();
+                    let mut nozzle = process.spray.nozzle.clone();
                     nozzle.flux_kg_per_s *= self.scenario.faults.pump_flow_factor;
                     let runs = match mask {
                         Some(mask) => mask.runs(poses),
@@ -414,12 +440,12 @@ impl Cell {
                     }
                 }
                 ProductionStep::II => {
-                    let roller = &self.scenario.process.compaction.roller;
+                    let roller = &process.compaction.roller;
                     let report = self.material.roll(roller, poses).context("rolling in step II")?;
                     outcome.set_fraction = outcome.set_fraction.max(report.set_fraction);
                 }
                 ProductionStep::IV => {
-                    let trowel = &self.scenario.process.trowel.trowel;
+                    let trowel = &process.trowel.trowel;
                     let report = self
                         .material
                         .trowel(trowel, poses, &mut self.process_rng)

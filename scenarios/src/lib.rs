@@ -10,7 +10,8 @@
 //! - [`inspection`]: what crosses into the GFS ([`inspection::CellData`]) and the GFS's
 //!   checks on it ([`inspection::GfsStation`]).
 //! - [`commissioning`]: calibration, deposition test passes and classifier training.
-//! - [`production::run`]: the closed loop driven by the GFS's workflow.
+//! - [`production::run`]: the closed loop driven by the GFS's workflow; [`defects`]: patches
+//!   of sample panels spoiled on purpose.
 //! - [`metrics`] and [`report::Report`]: the GFS scored against the truth, `report.json`.
 //! - [`recording::Recording`]: Rerun recordings for visual debugging.
 //! - [`runner`]: running a scenario into a directory, for the CLI and for sweeps.
@@ -19,6 +20,7 @@
 
 pub mod cell;
 pub mod commissioning;
+pub mod defects;
 pub mod inspection;
 pub mod metrics;
 pub mod plot;

@@ -27,10 +27,11 @@ use sim::tof::ThermalState;
 
 use crate::cell::{Area, Cell, PassSetting, ScanOutcome, SprayMask, WorkOutcome};
 use crate::commissioning::{self, LabelledView};
+use crate::defects;
 use crate::inspection::{AveragedView, Design, GfsStation, Inspection, cell_data};
 use crate::metrics;
 use crate::recording::Recording;
-use crate::report::{ClassificationScore, CommissioningReport, DecisionEntry, Report, ThicknessCheckReport};
+use crate::report::{ClassificationScore, CommissioningReport, DecisionEntry, DeliberateDefectEntry, Report, ThicknessCheckReport};
 use crate::scenario::{Scenario, StrategyKind};
 
 /// Modelled GFS processing time per view, seconds, added to the cell clock so that runs stay
@@ -118,6 +119,17 @@ fn produce(
                 record_work(step, &outcome, report);
                 if let Some(rec) = recording {
                     rec.log_work(cell, step, &outcome)?;
+                }
+                if let Some(spec) = &scenario.defects {
+                    for planned in defects::plan(spec, step, cell.panel_area(), scenario.scenario.seed) {
+                        let outcome = defects::make(cell, scenario, step, &planned)
+                            .with_context(|| format!("spoiling a patch of step {} on purpose ({:?})", step.name(), planned.defect))?;
+                        record_work(step, &outcome, report);
+                        report.deliberate_defects.push(DeliberateDefectEntry::new(cell.clock_s, step, &planned));
+                        if let Some(rec) = recording {
+                            rec.log_work(cell, step, &outcome)?;
+                        }
+                    }
                 }
                 workflow.work_done(cell.clock_s)?;
             }

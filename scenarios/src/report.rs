@@ -13,6 +13,7 @@
 //!   calibrated) and, per thickness check, `error_uncalibrated` next to `error` (with
 //!   `commissioning.compare_uncalibrated`);
 //! - `decisions`: the workflow's decisions with reasons and simulated times;
+//! - `deliberate_defects` (with `[defects]`): the patches the experimenter spoiled;
 //! - `timing`: wall time per stage, simulated time per step;
 //! - `baseline` (with `strategy.compare_naive`) and `transfer` (with `[transfer]`): the other
 //!   panel's `outcome`, `thickness`, `decisions`, `material` and simulated time, same keys.
@@ -29,6 +30,7 @@ use serde::Serialize;
 use sim::material::Layer;
 
 use crate::cell::Cell;
+use crate::defects::PlannedDefect;
 use crate::metrics::{self, ThicknessError};
 use crate::scenario::Scenario;
 
@@ -164,6 +166,35 @@ pub struct HandEyeReport {
     pub rotation_sigma_deg: f64,
 }
 
+/// A patch the experimenter had the robot spoil (`[defects]`).
+#[derive(Debug, Clone, Serialize)]
+pub struct DeliberateDefectEntry {
+    /// Simulated time when it was made, seconds.
+    pub time_s: f64,
+    /// The step whose work it spoiled.
+    pub step: String,
+    /// The defect.
+    pub defect: String,
+    /// Its severity, `[0, 1]`.
+    pub severity: f64,
+    /// The patch, world `[[min x, min y], [max x, max y]]`, metres.
+    pub area_m: [[f64; 2]; 2],
+}
+
+impl DeliberateDefectEntry {
+    /// The entry of a patch spoiled after `step` at `time_s`.
+    pub fn new(time_s: f64, step: ProductionStep, planned: &PlannedDefect) -> Self {
+        let a = &planned.area;
+        Self {
+            time_s,
+            step: step.name().to_owned(),
+            defect: format!("{:?}", planned.defect),
+            severity: planned.severity,
+            area_m: [[a.min_x_m, a.min_y_m], [a.max_x_m, a.max_y_m]],
+        }
+    }
+}
+
 /// One logged decision.
 #[derive(Debug, Clone, Serialize)]
 pub struct DecisionEntry {
@@ -276,6 +307,8 @@ pub struct PanelReport {
     pub thickness: BTreeMap<String, ThicknessSummary>,
     /// The workflow's decisions.
     pub decisions: Vec<DecisionEntry>,
+    /// The patches the experimenter had the robot spoil on purpose.
+    pub deliberate_defects: Vec<DeliberateDefectEntry>,
     /// Material.
     pub material: MaterialReport,
     /// Simulated time of its production, seconds.
@@ -307,6 +340,8 @@ pub struct Report {
     pub material: MaterialReport,
     /// Robot.
     pub robot: RobotReport,
+    /// The patches the experimenter had the robot spoil on purpose (`[defects]`).
+    pub deliberate_defects: Vec<DeliberateDefectEntry>,
     /// The naive strategy on an identical panel, when asked for.
     pub baseline: Option<PanelReport>,
     /// The transfer panel, when the scenario has one.
@@ -330,6 +365,7 @@ impl Report {
             timing: Timing::default(),
             material: MaterialReport::default(),
             robot: RobotReport::default(),
+            deliberate_defects: Vec::new(),
             baseline: None,
             transfer: None,
             sprayed_by_step: BTreeMap::new(),
@@ -414,6 +450,7 @@ impl Report {
             outcome: other.outcome,
             thickness: other.thickness,
             decisions: other.decisions,
+            deliberate_defects: other.deliberate_defects,
             material: other.material,
             simulated_s: other.timing.simulated_s,
         }

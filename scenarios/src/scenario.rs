@@ -116,6 +116,8 @@ pub struct Scenario {
     /// Faults planted in the cell, to see how the GFS reacts.
     #[serde(default)]
     pub faults: FaultSpec,
+    /// Patches the experimenter has the robot work badly on purpose (sample panels).
+    pub defects: Option<DefectSpec>,
     /// What is written.
     #[serde(default)]
     pub outputs: OutputSpec,
@@ -589,6 +591,40 @@ impl Default for FaultSpec {
     }
 }
 
+/// `[defects]`: after the work of the surface-checked steps it names (I, II, IV), the
+/// experimenter has the robot work some patches of the panel badly on purpose (planted
+/// surface faults, or sample panels), one extra pass each with the
+/// tool mis-set as the professional mis-set it for the manual samples
+/// ([`sim::manual::Defect::setting_factor`]): a sample panel then shows both surface types
+/// in clear patches, as the study's samples did, not only the few marginal defects a good
+/// production leaves (see [`crate::defects`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DefectSpec {
+    /// Edge of a patch, metres: the panel is divided into the whole number of patches
+    /// closest to it along each side.
+    pub patch_size_m: f64,
+    /// Probability that a patch is worked badly after a step.
+    pub probability: f64,
+    /// Range of the defects' severity, within `[0, 1]`.
+    pub severity: [f64; 2],
+    /// The steps whose work is spoiled: any of `"I"`, `"II"`, `"IV"`.
+    pub steps: Vec<String>,
+}
+
+impl Default for DefectSpec {
+    /// Patches of 12 cm, each spoiled with probability 0.3, severities of the manual
+    /// samples (0.2 to 1), after each of steps I, II and IV.
+    fn default() -> Self {
+        Self {
+            patch_size_m: 0.12,
+            probability: 0.3,
+            severity: [0.2, 1.0],
+            steps: vec!["I".into(), "II".into(), "IV".into()],
+        }
+    }
+}
+
 /// `[outputs]`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -748,6 +784,15 @@ impl Scenario {
         }
         range("conditions.temperature_drift_k_per_h", self.conditions.temperature_drift_k_per_h, -20.0, 20.0)?;
         range("faults.pump_flow_factor", self.faults.pump_flow_factor, 0.1, 10.0)?;
+        if let Some(d) = &self.defects {
+            range("defects.patch_size_m", d.patch_size_m, 0.02, 1.0)?;
+            range("defects.probability", d.probability, 0.0, 1.0)?;
+            range("defects.severity[0]", d.severity[0], 0.0, 1.0)?;
+            range("defects.severity[1]", d.severity[1], d.severity[0], 1.0)?;
+            if let Some(bad) = d.steps.iter().find(|s| gfs::steps::CheckedStep::parse(s).is_err()) {
+                return Err(err("defects.steps", format!("{bad:?}"), "steps with a surface check: \"I\", \"II\" or \"IV\""));
+            }
+        }
         range("gfs.wet_min_incidence_deg", self.gfs.wet_min_incidence_deg, 0.0, 45.0)?;
         range("gfs.footprint_m2", self.gfs.footprint_m2, 1e-6, 0.5)?;
         range("gfs.bilateral_sigma_px", self.gfs.bilateral_sigma_px, 0.5, 50.0)?;
@@ -824,5 +869,17 @@ mod tests {
             let err = Scenario::from_str(&bad, "x.toml", PathBuf::new()).expect_err(key);
             assert!(err.to_string().contains(key), "{err}");
         }
+        for (line, key) in [
+            ("steps = [\"III\"]", "defects.steps"),
+            ("severity = [0.8, 0.5]", "defects.severity[1]"),
+            ("probability = 1.5", "defects.probability"),
+        ] {
+            let bad = format!("{QUICKSTART}\n[defects]\n{line}\n");
+            let err = Scenario::from_str(&bad, "x.toml", PathBuf::new()).expect_err(key);
+            assert!(err.to_string().contains(key), "{err}");
+        }
+        let planted = format!("{QUICKSTART}\n[defects]\nsteps = [\"II\"]\n");
+        let s = Scenario::from_str(&planted, "x.toml", PathBuf::new()).expect("a valid [defects] table");
+        assert_eq!(s.defects.map(|d| d.steps), Some(vec!["II".to_owned()]));
     }
 }

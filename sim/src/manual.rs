@@ -195,6 +195,28 @@ pub enum Defect {
 }
 
 impl Defect {
+    /// How far the defect's tool setting is from a good one at `severity` (`[0, 1]`), as a
+    /// multiple of the good value: *thin*, the spray speed; *lumpy*, the mix's lump rate;
+    /// *open*, the spray stand-off; *light* and *over-rolled*, the roller force; *fast
+    /// trowel*, the trowel's chatter speed; *light trowel*, the trowel force; *late* rolling
+    /// or trowelling, the share of the open time gone when the tool works; *not* rolled or
+    /// trowelled, 0 (the tool leaves the patch alone). Assumptions, chosen so that severity
+    /// 0.2 is a mild defect the professional may judge desired and 1 a plain one; the robotic
+    /// sample panels' deliberate defects use the same settings.
+    pub fn setting_factor(self, severity: f64) -> f64 {
+        match self {
+            Self::Thin => 2.0 + 3.0 * severity,
+            Self::Lumpy => 10.0 + 40.0 * severity,
+            Self::Open => 1.4 + 0.8 * severity,
+            Self::NotRolled | Self::NotTrowelled => 0.0,
+            Self::LightRolling => 0.1 + 0.3 * (1.0 - severity),
+            Self::LateRolling | Self::LateTrowel => 0.8 + 0.19 * severity,
+            Self::OverRolled => 2.0 + 3.0 * severity,
+            Self::FastTrowel => 1.5 + 1.5 * severity,
+            Self::LightTrowel => 0.05 + 0.2 * (1.0 - severity),
+        }
+    }
+
     fn modes(step: Step) -> &'static [Defect] {
         match step {
             Step::I => &[Self::Thin, Self::Lumpy, Self::Open],
@@ -447,13 +469,13 @@ impl Hand<'_> {
         let mut nozzle = self.config.nozzle.clone();
         let (mut passes, mut speed, mut standoff) = (2, h.spray_speed_m_per_s, h.standoff_m);
         match p.defect {
-            Some(Defect::Thin) => {
+            Some(d @ Defect::Thin) => {
                 passes = 1;
-                speed = (speed * (2.0 + 3.0 * p.severity)).min(0.7 * nozzle.max_speed_m_per_s);
+                speed = (speed * d.setting_factor(p.severity)).min(0.7 * nozzle.max_speed_m_per_s);
             }
-            Some(Defect::Lumpy) => nozzle.clumps.rate_per_s *= 10.0 + 40.0 * p.severity,
-            Some(Defect::Open) => {
-                standoff *= 1.4 + 0.8 * p.severity;
+            Some(d @ Defect::Lumpy) => nozzle.clumps.rate_per_s *= d.setting_factor(p.severity),
+            Some(d @ Defect::Open) => {
+                standoff *= d.setting_factor(p.severity);
                 speed *= 1.2;
             }
             _ => {}
@@ -504,12 +526,12 @@ impl Hand<'_> {
             let mut repeats = 2;
             match p.defect {
                 Some(Defect::NotRolled) => continue,
-                Some(Defect::LightRolling) => {
-                    roller.force_n *= 0.1 + 0.3 * (1.0 - p.severity);
+                Some(d @ Defect::LightRolling) => {
+                    roller.force_n *= d.setting_factor(p.severity);
                     repeats = 1;
                 }
-                Some(Defect::LateRolling) => t = t.max(layer_start_s + open * (0.8 + 0.19 * p.severity)),
-                Some(Defect::OverRolled) => roller.force_n *= 2.0 + 3.0 * p.severity,
+                Some(d @ Defect::LateRolling) => t = t.max(layer_start_s + open * d.setting_factor(p.severity)),
+                Some(d @ Defect::OverRolled) => roller.force_n *= d.setting_factor(p.severity),
                 _ => {}
             }
             let width = roller.width_m;
@@ -529,9 +551,9 @@ impl Hand<'_> {
             let mut speed = self.config.hand.trowel_speed_m_per_s;
             match p.defect {
                 Some(Defect::NotTrowelled) => continue,
-                Some(Defect::FastTrowel) => speed = (trowel.chatter_speed_m_per_s * (1.5 + 1.5 * p.severity)).min(0.6 * trowel.max_speed_m_per_s),
-                Some(Defect::LateTrowel) => t = t.max(layer_start_s + open * (0.8 + 0.19 * p.severity)),
-                Some(Defect::LightTrowel) => trowel.force_n *= 0.05 + 0.2 * (1.0 - p.severity),
+                Some(d @ Defect::FastTrowel) => speed = (trowel.chatter_speed_m_per_s * d.setting_factor(p.severity)).min(0.6 * trowel.max_speed_m_per_s),
+                Some(d @ Defect::LateTrowel) => t = t.max(layer_start_s + open * d.setting_factor(p.severity)),
+                Some(d @ Defect::LightTrowel) => trowel.force_n *= d.setting_factor(p.severity),
                 _ => {}
             }
             let width = trowel.width_m;

@@ -1,6 +1,8 @@
-//! Faults planted in the cell, which the GFS is not told about: its checks must find them and
-//! the workflow must stop for a human instead of spraying.
+//! Faults planted in the cell, which the GFS is not told about: its checks must find them,
+//! and the workflow must stop for a human instead of spraying, or, for a badly worked patch
+//! of surface, work it again there and only there.
 
+use gfs::steps::ProductionStep;
 use gfs::workflow::{Instruction, StopReason};
 use scenarios::report::Report;
 use spraycell_tests::{ci_size, load, panel, run};
@@ -63,4 +65,47 @@ fn slurry_on_the_windows_makes_the_sensor_unusable_and_nothing_is_sprayed() {
     assert!(!next.iter().any(|i| matches!(i, Instruction::Work { .. } | Instruction::Rework { .. })));
     // One full pass of step I, no correction.
     assert_eq!(report.timing.steps["I"].passes, 1);
+}
+
+#[test]
+fn over_rolled_patches_are_found_and_compacted_again_where_they_are() {
+    let floats = |v: &[f64]| toml::Value::Array(v.iter().map(|&x| toml::Value::Float(x)).collect());
+    let mut edits = ci_size();
+    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into(), "II".into()])));
+    // Patches of 12 cm (3 x 3 on the quickstart panel) over-rolled after step II at the
+    // worst severity, five times the roller's force: the professional calls 22 % of the
+    // scanned surface undesired (at severities 0.6 to 0.8, 10 %, which the GFS passes).
+    edits.push(("defects.steps", toml::Value::Array(vec!["II".into()])));
+    edits.push(("defects.patch_size_m", toml::Value::Float(0.12)));
+    edits.push(("defects.probability", toml::Value::Float(0.3)));
+    edits.push(("defects.severity", floats(&[1.0, 1.0])));
+    let report = run(&load("quickstart", &edits));
+    let planted = &report.deliberate_defects;
+    assert!(!planted.is_empty() && planted.len() < 9, "this seed spoils some patches, not all: {planted:#?}");
+    assert!(planted.iter().all(|d| d.step == "II" && d.defect == "OverRolled"), "{planted:#?}");
+    // The first check of step II asks for compaction again, over regions on the patches.
+    let check = report
+        .decisions
+        .iter()
+        .position(|d| d.step == "II" && matches!(d.instruction, Instruction::Check { .. }))
+        .expect("a check of step II");
+    let next = &report.decisions[check + 1];
+    let Instruction::Rework { step: ProductionStep::II, regions } = &next.instruction else {
+        panic!("after the first check of step II: {next:#?}");
+    };
+    let margin = 0.05;
+    for r in regions {
+        let [x, y, _] = r.geometry.centroid_base_m;
+        let on_a_patch = planted.iter().any(|d| {
+            let [[x0, y0], [x1, y1]] = d.area_m;
+            x >= x0 - margin && x <= x1 + margin && y >= y0 - margin && y <= y1 + margin
+        });
+        assert!(on_a_patch, "a re-compaction at ({x:.3}, {y:.3}) away from every spoiled patch: {planted:#?}");
+    }
+    let reworked: f64 = regions.iter().map(|r| r.geometry.area_m2).sum();
+    let spoiled: f64 = planted.iter().map(|d| (d.area_m[1][0] - d.area_m[0][0]) * (d.area_m[1][1] - d.area_m[0][1])).sum();
+    assert!(reworked < 2.0 * spoiled && reworked < 0.5 * 0.36 * 0.30, "{reworked:.4} m² compacted again for {spoiled:.4} m² spoiled");
+    // Compacted again, the panel passes step II.
+    let last = report.decisions.last().expect("decisions");
+    assert!(last.reason.starts_with("step II passed its checks"), "{:#?}", report.decisions);
 }
