@@ -33,33 +33,19 @@ pub struct HeatmapInput<'a> {
 /// Renders the heat map with a colour bar. The map is scaled by an integer factor so that
 /// it is at least 400 pixels and at most about 2000 pixels on its longer side.
 pub fn render(input: &HeatmapInput<'_>) -> Image<[u8; 3]> {
-    let longest = input.cols.max(input.rows).max(1);
-    let (up, down) = if longest < 400 { (400_usize.div_ceil(longest), 1) } else { (1, longest.div_ceil(2000)) };
-    let map_w = input.cols.div_ceil(down) * up;
-    let map_h = input.rows.div_ceil(down) * up;
-    let bar_w = 90;
-    let margin = 10;
-    let width = map_w + bar_w + 2 * margin;
-    let height = map_h.max(220) + 2 * margin;
-    let mut image = Image::filled(width, height, [255u8; 3]);
     let span = (input.high_m - input.low_m).abs().max(1e-4);
     let (vmin, vmax) = (input.low_m - span, input.high_m + span);
-    for y in 0..map_h {
-        // Row 0 of the grid at the bottom.
-        let r = (input.rows.div_ceil(down) - 1 - y / up) * down;
-        for x in 0..map_w {
-            let c = (x / up) * down;
-            let i = r * input.cols + c;
-            let colour = if !input.on_design[i] {
-                OFF_DESIGN
-            } else if input.values_m[i].is_nan() {
-                UNOBSERVED
-            } else {
-                colour(f64::from(input.values_m[i]), input.low_m, input.high_m, vmin, vmax)
-            };
-            *image.get_mut(margin + x, margin + y) = colour;
+    let bar_w = 90;
+    let (mut image, map_w) = draw_cells(input.cols, input.rows, bar_w, |i| {
+        if !input.on_design[i] {
+            OFF_DESIGN
+        } else if input.values_m[i].is_nan() {
+            UNOBSERVED
+        } else {
+            colour(f64::from(input.values_m[i]), input.low_m, input.high_m, vmin, vmax)
         }
-    }
+    });
+    let (margin, height) = (MARGIN, image.height);
     // Colour bar: vmax at the top.
     let bar_x = margin + map_w + 12;
     let bar_h = height - 2 * margin - 10;
@@ -79,6 +65,38 @@ pub fn render(input: &HeatmapInput<'_>) -> Image<[u8; 3]> {
         draw_text(&mut image, bar_x + 26, y.saturating_sub(5).min(height - 11), &label, 2);
     }
     image
+}
+
+/// A map of categories, one colour per cell from `colour_of(cell)` (e.g. the surface
+/// check's labels), scaled as [`render`] scales, without a colour bar.
+pub fn render_categories(cols: usize, rows: usize, colour_of: impl Fn(usize) -> [u8; 3]) -> Image<[u8; 3]> {
+    draw_cells(cols, rows, 0, colour_of).0
+}
+
+/// White space around the map, pixels.
+const MARGIN: usize = 10;
+
+/// A white image with the `cols x rows` grid drawn in its top left, inside the margin, with
+/// `extra_width` pixels to its right for a colour bar: each cell in its colour, row 0 at the
+/// bottom, scaled by an integer factor to at least 400 and at most about 2000 pixels on the
+/// longer side. Returns the image and the drawn map's width.
+fn draw_cells(cols: usize, rows: usize, extra_width: usize, colour_of: impl Fn(usize) -> [u8; 3]) -> (Image<[u8; 3]>, usize) {
+    let longest = cols.max(rows).max(1);
+    let (up, down) = if longest < 400 { (400_usize.div_ceil(longest), 1) } else { (1, longest.div_ceil(2000)) };
+    let map_w = cols.div_ceil(down) * up;
+    let map_h = rows.div_ceil(down) * up;
+    let width = map_w + extra_width + 2 * MARGIN;
+    let height = if extra_width > 0 { map_h.max(220) } else { map_h } + 2 * MARGIN;
+    let mut image = Image::filled(width, height, [255u8; 3]);
+    for y in 0..map_h {
+        // Row 0 of the grid at the bottom.
+        let r = (rows.div_ceil(down) - 1 - y / up) * down;
+        for x in 0..map_w {
+            let c = (x / up) * down;
+            *image.get_mut(MARGIN + x, MARGIN + y) = colour_of(r * cols + c);
+        }
+    }
+    (image, map_w)
 }
 
 /// The class-aware colour of `v`.

@@ -2,11 +2,17 @@
 //! through their georeferenced points onto the design grid, where each cell takes the
 //! majority of the labels that fall on it, and connected undesired areas at least one tool
 //! footprint large become the regions to work again (the study's contour step, in 3D).
+//! [`write_outputs`] writes the map as the cell's controller gets it: `quality.ply`,
+//! `quality.png` and `summary.json`.
+
+use std::path::Path;
 
 use serde::Serialize;
 
 use crate::design_grid::DesignGrid;
 use crate::georef::GeoView;
+use crate::heatmap;
+use crate::io::{self, IoError, ply::PointCloud};
 use crate::postprocess::{DESIRED, UNDESIRED};
 use crate::quality::QualityMap;
 use crate::regions::{RegionGeometry, connected_components};
@@ -163,6 +169,99 @@ pub fn project(
     })
 }
 
+/// Why the surface map's files could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The map does not belong to the grid.
+    #[error("surface map has {map} cells but the design grid has {grid}")]
+    Mismatch {
+        /// Cells in the map.
+        map: usize,
+        /// Cells in the grid.
+        grid: usize,
+    },
+    /// A file could not be written.
+    #[error(transparent)]
+    Io(#[from] IoError),
+}
+
+/// Version of the surface check's `summary.json` layout.
+pub const SUMMARY_VERSION: u32 = 1;
+
+/// The content of the surface check's `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SurfaceSummary {
+    /// Layout version ([`SUMMARY_VERSION`]).
+    pub version: u32,
+    /// Area per label, square metres.
+    pub areas: SurfaceAreas,
+    /// Share of the observed area that is desired.
+    pub desired_fraction: f64,
+    /// Share of the judged design area that was observed.
+    pub observed_fraction: f64,
+    /// The undesired regions (those at least a footprint large are the ones to work again).
+    pub regions: Vec<SurfaceRegion>,
+}
+
+/// Colours of `quality.png`: desired cells.
+pub const DESIRED_COLOUR: [u8; 3] = [60, 170, 75];
+/// Undesired cells of a region smaller than the footprint (left as they are).
+pub const SMALL_UNDESIRED_COLOUR: [u8; 3] = [250, 160, 140];
+/// Undesired cells of a region to work again.
+pub const UNDESIRED_COLOUR: [u8; 3] = [170, 20, 20];
+
+/// Writes the map of `grid` into `dir` as the files handed on to the cell: `quality.ply`
+/// (one point per design cell at its design point, robot base frame; fields `label` (0
+/// not judged or not seen, 1 desired, 2 undesired), `region` (index into the summary's
+/// regions, −1 for none) and `actionable` (1 where the region is to be worked again)),
+/// `quality.png` (seen from above, row 0 at the bottom: desired green, undesired red, dark
+/// where it is to be worked again, light where the region is smaller than the footprint;
+/// cells not judged or not seen mid grey, off the design dark grey) and `summary.json`
+/// ([`SurfaceSummary`]). The three appear together or not at all ([`io::write_together`]).
+pub fn write_outputs(dir: &Path, grid: &DesignGrid, map: &SurfaceMap) -> Result<SurfaceSummary, OutputError> {
+    if map.label.len() != grid.len() {
+        return Err(OutputError::Mismatch { map: map.label.len(), grid: grid.len() });
+    }
+    let mut region_of = vec![-1.0f32; grid.len()];
+    for (k, r) in map.regions.iter().enumerate() {
+        for &c in &r.cells {
+            region_of[c as usize] = k as f32;
+        }
+    }
+    let actionable = |i: usize| region_of[i] >= 0.0 && map.regions[region_of[i] as usize].actionable;
+    let cells: Vec<usize> = (0..grid.len()).filter(|&i| grid.is_on_design(i)).collect();
+    let cloud = PointCloud {
+        points: cells.iter().filter_map(|&i| grid.design_point(i)).collect(),
+        scalars: vec![
+            ("label".into(), cells.iter().map(|&i| f32::from(map.label[i])).collect()),
+            ("region".into(), cells.iter().map(|&i| region_of[i]).collect()),
+            ("actionable".into(), cells.iter().map(|&i| if actionable(i) { 1.0 } else { 0.0 }).collect()),
+        ],
+        organized: None,
+    };
+    let image = heatmap::render_categories(grid.cols(), grid.rows(), |i| match map.label[i] {
+        _ if !grid.is_on_design(i) => heatmap::OFF_DESIGN,
+        DESIRED => DESIRED_COLOUR,
+        UNDESIRED if actionable(i) => UNDESIRED_COLOUR,
+        UNDESIRED => SMALL_UNDESIRED_COLOUR,
+        _ => heatmap::UNOBSERVED,
+    });
+    let summary = SurfaceSummary {
+        version: SUMMARY_VERSION,
+        areas: map.areas,
+        desired_fraction: map.desired_fraction(),
+        observed_fraction: map.observed_fraction(),
+        regions: map.regions.clone(),
+    };
+    let json = serde_json::to_vec_pretty(&summary).map_err(|e| IoError::format(dir.join("summary.json"), e.to_string()))?;
+    io::write_together(dir, &["quality.ply", "quality.png", "summary.json"], |staging| {
+        io::ply::write_binary(&staging.join("quality.ply"), &cloud)?;
+        io::png16::write_rgb8(&staging.join("quality.png"), &image)?;
+        io::write_atomic(&staging.join("summary.json"), |w| std::io::Write::write_all(w, &json))
+    })?;
+    Ok(summary)
+}
+
 #[cfg(test)]
 mod tests {
     use nalgebra::Point3;
@@ -172,24 +271,12 @@ mod tests {
     use crate::image::Image;
     use crate::postprocess::FootprintSummary;
 
-    #[test]
-    fn the_edge_band_is_not_judged() {
-        // A 0.2 m panel on a 5 mm grid seen by one "view" with one pixel on every cell's
-        // design point, labelled undesired within 10 mm of the outline (what a 15 mm
-        // neighbourhood that takes in the drop past the edge reads) and desired inside.
-        let grid = DesignGrid::new(&panel(3, 0.2, |_, _| 0.0), 0.005).expect("grid");
-        let (cols, rows) = (grid.cols(), grid.rows());
-        let points: Vec<Point3<f32>> = (0..grid.len())
+    /// One "view" with one pixel on every cell's design point of `grid`, labelled `labels`.
+    fn one_pixel_per_cell(grid: &DesignGrid, labels: Vec<u8>) -> (GeoView, QualityMap) {
+        let (cols, rows, n) = (grid.cols(), grid.rows(), grid.len());
+        let points: Vec<Point3<f32>> = (0..n)
             .map(|i| grid.design_point(i).map_or(Point3::new(f32::NAN, f32::NAN, f32::NAN), |p| p.cast::<f32>()))
             .collect();
-        let labels: Vec<u8> = (0..grid.len())
-            .map(|i| {
-                let (c, r) = (i % cols, i / cols);
-                let from_edge = c.min(r).min(cols - 1 - c).min(rows - 1 - r);
-                if from_edge < 2 { UNDESIRED } else { DESIRED }
-            })
-            .collect();
-        let n = grid.len();
         let view = GeoView {
             camera_id: "cam0".into(),
             camera_origin_base: None,
@@ -210,6 +297,24 @@ mod tests {
             label_filtered: label,
             footprint: FootprintSummary { undesired_removed: 0, desired_removed: 0 },
         };
+        (view, map)
+    }
+
+    #[test]
+    fn the_edge_band_is_not_judged() {
+        // A 0.2 m panel on a 5 mm grid seen by one "view" with one pixel on every cell's
+        // design point, labelled undesired within 10 mm of the outline (what a 15 mm
+        // neighbourhood that takes in the drop past the edge reads) and desired inside.
+        let grid = DesignGrid::new(&panel(3, 0.2, |_, _| 0.0), 0.005).expect("grid");
+        let (cols, rows) = (grid.cols(), grid.rows());
+        let labels: Vec<u8> = (0..grid.len())
+            .map(|i| {
+                let (c, r) = (i % cols, i / cols);
+                let from_edge = c.min(r).min(cols - 1 - c).min(rows - 1 - r);
+                if from_edge < 2 { UNDESIRED } else { DESIRED }
+            })
+            .collect();
+        let (view, map) = one_pixel_per_cell(&grid, labels);
         let footprint = 2.5e-3;
         let judged_all = project(&grid, &[(&view, &map)], footprint, 0.0).expect("projects");
         assert!(judged_all.desired_fraction() < 0.85, "{}", judged_all.desired_fraction());
@@ -221,5 +326,43 @@ mod tests {
         let judged_m2 = inside.areas.desired_m2 + inside.areas.undesired_m2 + inside.areas.unobserved_m2;
         let interior = grid.interior(0.015).iter().filter(|&&b| b).count() as f64 * 0.005 * 0.005;
         assert!((judged_m2 - interior).abs() < 1e-9 && inside.areas.unobserved_m2 == 0.0, "{judged_m2} vs {interior}");
+    }
+
+    #[test]
+    fn the_written_map_marks_the_regions_to_work_again() {
+        // Desired but for a 60 mm square (144 cells of 25 mm², over the 25 cm² footprint)
+        // and a 10 mm one (4 cells, under it).
+        let grid = DesignGrid::new(&panel(3, 0.2, |_, _| 0.0), 0.005).expect("grid");
+        let cols = grid.cols();
+        let labels: Vec<u8> = (0..grid.len())
+            .map(|i| {
+                let (c, r) = (i % cols, i / cols);
+                let big = (8..20).contains(&c) && (8..20).contains(&r);
+                let small = (28..30).contains(&c) && (28..30).contains(&r);
+                if big || small { UNDESIRED } else { DESIRED }
+            })
+            .collect();
+        let (view, quality) = one_pixel_per_cell(&grid, labels);
+        let map = project(&grid, &[(&view, &quality)], 2.5e-3, 0.0).expect("projects");
+        let dir = tempfile::tempdir().expect("tempdir");
+        let out = dir.path().join("quality_I_0");
+        let summary = write_outputs(&out, &grid, &map).expect("writes");
+        assert_eq!(summary.regions.len(), 2);
+        assert_eq!(summary.regions.iter().filter(|r| r.actionable).count(), 1);
+        let cloud = io::ply::read(&out.join("quality.ply")).expect("reads the cloud");
+        assert_eq!(cloud.points.len(), grid.cells_on_design());
+        let count = |field: &str, value: f32| cloud.scalar(field).expect(field).iter().filter(|&&v| v == value).count();
+        assert_eq!(count("label", f32::from(UNDESIRED)), 148);
+        assert_eq!(count("actionable", 1.0), 144, "the big square only");
+        assert_eq!(count("region", -1.0), grid.cells_on_design() - 148);
+        let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary")).expect("json");
+        assert_eq!(json["regions"].as_array().map(Vec::len), Some(2));
+        assert!(std::fs::metadata(out.join("quality.png")).expect("png").len() > 0);
+        // A map of another grid: an error, and nothing written.
+        let other = DesignGrid::new(&panel(3, 0.1, |_, _| 0.0), 0.005).expect("grid");
+        let missing = dir.path().join("mismatch");
+        let err = write_outputs(&missing, &other, &map).expect_err("wrong grid");
+        assert!(matches!(err, OutputError::Mismatch { .. }), "{err}");
+        assert!(!missing.exists());
     }
 }

@@ -564,6 +564,7 @@ fn score(
     let t = report.timing.step(step);
     t.scan_s += scan.duration_s;
     t.scans += 1;
+    let scan_index = t.scans - 1;
     if let (Some(check), Some(fused)) = (&inspection.thickness, &inspection.fused) {
         let design = match step {
             ProductionStep::I | ProductionStep::II => &station.design_gfrc,
@@ -596,6 +597,10 @@ fn score(
                 outputs: name,
             },
         );
+    }
+    if let Some(map) = inspection.surface.as_ref().filter(|_| scenario.outputs.maps || scenario.outputs.clouds) {
+        let dir = out_dir.join(format!("quality_{}_{scan_index}", step.name()));
+        gfs::surface_map::write_outputs(&dir, &station.design(step).grid, map).context("writing the surface quality map")?;
     }
     if let Some(checked) = step.surface_check().filter(|_| inspection.surface.is_some()) {
         let labels = sim::professional::judge(

@@ -40,9 +40,48 @@ pub fn write_atomic(
     Ok(())
 }
 
+/// Writes a set of files into `dir` together: `write` puts the files `names` into a
+/// temporary directory inside `dir` (its argument), and they are moved into `dir` only when
+/// `write` succeeded for all of them. On an error nothing of the set is left in `dir` (a
+/// failed rename partway leaves the files moved so far, each whole).
+pub fn write_together(dir: &Path, names: &[&str], write: impl FnOnce(&Path) -> Result<(), IoError>) -> Result<(), IoError> {
+    std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_owned(), source })?;
+    let staging = tempfile::Builder::new()
+        .prefix(".staging-")
+        .tempdir_in(dir)
+        .map_err(|source| IoError::Write { path: dir.to_owned(), source })?;
+    write(staging.path())?;
+    for name in names {
+        std::fs::rename(staging.path().join(name), dir.join(name))
+            .map_err(|source| IoError::Write { path: dir.join(name), source })?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_set_of_files_appears_whole_or_not_at_all() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let out = dir.path().join("check");
+        let err = write_together(&out, &["a.txt", "b.txt"], |staging| {
+            write_atomic(&staging.join("a.txt"), |w| w.write_all(b"a"))?;
+            Err(IoError::format(staging.join("b.txt"), "simulated failure"))
+        })
+        .expect_err("the second file fails");
+        assert!(err.to_string().contains("b.txt"), "{err}");
+        assert_eq!(std::fs::read_dir(&out).expect("list").count(), 0, "nothing of the set is left");
+        write_together(&out, &["a.txt", "b.txt"], |staging| {
+            write_atomic(&staging.join("a.txt"), |w| w.write_all(b"a"))?;
+            write_atomic(&staging.join("b.txt"), |w| w.write_all(b"b"))
+        })
+        .expect("both files written");
+        let mut names: Vec<_> = std::fs::read_dir(&out).expect("list").map(|e| e.expect("entry").file_name()).collect();
+        names.sort();
+        assert_eq!(names, ["a.txt", "b.txt"]);
+    }
 
     #[test]
     fn failed_write_leaves_nothing_behind() {

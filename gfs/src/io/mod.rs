@@ -7,5 +7,5 @@ pub mod npy;
 pub mod ply;
 pub mod png16;
 
-pub use atomic::write_atomic;
+pub use atomic::{write_atomic, write_together};
 pub use error::{IoError, chain_message};

@@ -1,6 +1,6 @@
 //! The check's files: `thickness.ply`, `thickness.png` and `summary.json`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -17,14 +17,6 @@ pub const SUMMARY_VERSION: u32 = 1;
 /// Errors of writing the outputs.
 #[derive(Debug, Error)]
 pub enum OutputError {
-    /// The output directory is unusable.
-    #[error("output directory {path}: {message}")]
-    Directory {
-        /// The directory.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
     /// A file could not be written.
     #[error(transparent)]
     Io(#[from] IoError),
@@ -109,8 +101,6 @@ pub fn write_outputs(
     if report.classes.len() != grid.len() || fused.deviation_m.len() != grid.len() {
         return Err(OutputError::Mismatch { report: report.classes.len(), grid: grid.len(), fused: fused.deviation_m.len() });
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| OutputError::Directory { path: dir.to_owned(), message: e.to_string() })?;
     let summary = Summary::new(grid, fused, report);
 
     let cells: Vec<usize> = (0..grid.len()).filter(|&i| grid.is_on_design(i)).collect();
@@ -148,17 +138,10 @@ pub fn write_outputs(
     let json = serde_json::to_vec_pretty(&summary)
         .map_err(|e| IoError::format(dir.join("summary.json"), e.to_string()))?;
 
-    let staging = tempfile::Builder::new()
-        .prefix(".thickness-")
-        .tempdir_in(dir)
-        .map_err(|e| OutputError::Directory { path: dir.to_owned(), message: e.to_string() })?;
-    let names = ["thickness.ply", "thickness.png", "summary.json"];
-    io::ply::write_binary(&staging.path().join(names[0]), &cloud)?;
-    io::png16::write_rgb8(&staging.path().join(names[1]), &image)?;
-    io::write_atomic(&staging.path().join(names[2]), |w| std::io::Write::write_all(w, &json))?;
-    for name in names {
-        std::fs::rename(staging.path().join(name), dir.join(name))
-            .map_err(|e| OutputError::Directory { path: dir.join(name), message: e.to_string() })?;
-    }
+    io::write_together(dir, &["thickness.ply", "thickness.png", "summary.json"], |staging| {
+        io::ply::write_binary(&staging.join("thickness.ply"), &cloud)?;
+        io::png16::write_rgb8(&staging.join("thickness.png"), &image)?;
+        io::write_atomic(&staging.join("summary.json"), |w| std::io::Write::write_all(w, &json))
+    })?;
     Ok(summary)
 }
