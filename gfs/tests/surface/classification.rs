@@ -113,7 +113,7 @@ fn held_out_pixels_are_scored_again_after_the_bilateral_filter() {
 }
 
 #[test]
-fn gfs_train_writes_the_model_and_reports_the_held_out_accuracy_before_and_after_the_filter() {
+fn gfs_train_writes_the_model_and_reports_the_held_out_accuracy_before_and_after_the_filter_and_gfs_classify_maps_a_scan_with_it() {
     // The two synthetic scans written as `gfs train` reads them: depth, reflectance, meta, labels.
     let dir = tempfile::tempdir().expect("tempdir");
     let layouts: [fn(f64, f64) -> bool; 2] = [|x, _| x > 0.0, |x, y| (x * x + y * y).sqrt() < 0.03];
@@ -145,6 +145,29 @@ fn gfs_train_writes_the_model_and_reports_the_held_out_accuracy_before_and_after
     eprintln!("gfs train, synthetic step I: held out {before:.4} before, {after:.4} after the bilateral filter");
     assert!(before > 0.9 && after > 0.9, "{report:#}");
     assert!(SurfaceModel::load(&model, Some(CheckedStep::I)).is_ok());
+    // `gfs classify` with it on the first scan writes its six files, and nothing else.
+    let map_dir = dir.path().join("map");
+    let scan = std::path::Path::new(&scans[0]);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gfs"))
+        .arg("classify")
+        .arg("--model")
+        .arg(&model)
+        .arg("--depth")
+        .arg(scan.join("depth.npy"))
+        .arg("--reflectance")
+        .arg(scan.join("reflectance.npy"))
+        .arg("--meta")
+        .arg(scan.join("meta.json"))
+        .args(["--footprint-mm2", "100", "--out"])
+        .arg(&map_dir)
+        .output()
+        .expect("runs gfs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut written: Vec<String> = std::fs::read_dir(&map_dir).expect("list").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
+    written.sort();
+    assert_eq!(written, ["label.png", "label_filtered.png", "p_desired.npy", "quality.ply", "quality.png", "summary.json"]);
+    let label = gfs::io::png16::read_u8(&map_dir.join("label_filtered.png")).expect("label image");
+    assert!(label.data.iter().any(|&l| l == 1) && label.data.iter().any(|&l| l == 2), "both classes in the map of a half-and-half scan");
 }
 
 #[test]

@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::Args;
 use gfs::model_file::SurfaceModel;
 use gfs::quality::{QualityOptions, check_surface};
@@ -39,16 +38,10 @@ pub fn run(args: ClassifyArgs) -> anyhow::Result<()> {
     let files = ScanFiles::read(&args.depth, &args.reflectance, &args.meta)?;
     let options = QualityOptions { footprint_m2: args.footprint_mm2 * 1e-6, ..QualityOptions::default() };
     let map = check_surface(&model, &files.scan(), &options)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    gfs::io::npy::write_image(&args.out.join("p_desired.npy"), &map.p_desired)?;
-    gfs::io::png16::write_u8(&args.out.join("label.png"), &map.label)?;
-    gfs::io::png16::write_u8(&args.out.join("label_filtered.png"), &map.label_filtered)?;
-    gfs::io::png16::write_rgb8(&args.out.join("quality.png"), &map.to_rgb())?;
     let cloud = match files.world_from_camera {
         Some(t) => files.cloud.transformed(&t),
         None => files.cloud.clone(),
     };
-    gfs::io::ply::write_binary(&args.out.join("quality.ply"), &map.to_point_cloud(&cloud))?;
     let summary = serde_json::json!({
         "step": model.step,
         "desired_fraction": map.desired_fraction(),
@@ -56,7 +49,16 @@ pub fn run(args: ClassifyArgs) -> anyhow::Result<()> {
         "frame": if files.world_from_camera.is_some() { "world" } else { "camera_optical" },
     });
     let text = serde_json::to_string_pretty(&summary)?;
-    gfs::io::write_atomic(&args.out.join("summary.json"), |w| std::io::Write::write_all(w, text.as_bytes()))?;
+    let names = ["p_desired.npy", "label.png", "label_filtered.png", "quality.png", "quality.ply", "summary.json"];
+    // All six appear together or none does.
+    gfs::io::write_together(&args.out, &names, |dir| {
+        gfs::io::npy::write_image(&dir.join(names[0]), &map.p_desired)?;
+        gfs::io::png16::write_u8(&dir.join(names[1]), &map.label)?;
+        gfs::io::png16::write_u8(&dir.join(names[2]), &map.label_filtered)?;
+        gfs::io::png16::write_rgb8(&dir.join(names[3]), &map.to_rgb())?;
+        gfs::io::ply::write_binary(&dir.join(names[4]), &map.to_point_cloud(&cloud))?;
+        gfs::io::write_atomic(&dir.join(names[5]), |w| std::io::Write::write_all(w, text.as_bytes()))
+    })?;
     println!("{text}");
     Ok(())
 }
