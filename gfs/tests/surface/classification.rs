@@ -167,7 +167,7 @@ fn gfs_train_writes_the_model_and_reports_the_held_out_accuracy_before_and_after
     written.sort();
     assert_eq!(written, ["label.png", "label_filtered.png", "p_desired.npy", "quality.ply", "quality.png", "summary.json"]);
     let label = gfs::io::png16::read_u8(&map_dir.join("label_filtered.png")).expect("label image");
-    assert!(label.data.iter().any(|&l| l == 1) && label.data.iter().any(|&l| l == 2), "both classes in the map of a half-and-half scan");
+    assert!(label.data.contains(&1) && label.data.contains(&2), "both classes in the map of a half-and-half scan");
 }
 
 #[test]
