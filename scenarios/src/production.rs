@@ -121,7 +121,11 @@ fn produce(
                     rec.log_work(cell, step, &outcome)?;
                 }
                 if let Some(spec) = &scenario.defects {
-                    for planned in defects::plan(spec, step, cell.panel_area(), scenario.scenario.seed) {
+                    let planned = defects::plan(spec, step, cell.panel_area(), scenario.scenario.seed);
+                    if let Some(rec) = recording.filter(|_| !planned.is_empty()) {
+                        rec.log_defects(cell, step, &planned)?;
+                    }
+                    for planned in planned {
                         let outcome = defects::make(cell, scenario, step, &planned)
                             .with_context(|| format!("spoiling a patch of step {} on purpose ({:?})", step.name(), planned.defect))?;
                         record_work(step, &outcome, report);

@@ -16,6 +16,7 @@ use gfs::thickness::ThicknessClass;
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
 use crate::cell::{Cell, ScanOutcome, WorkOutcome};
+use crate::defects::PlannedDefect;
 use crate::inspection::{AveragedView, GfsStation, Inspection};
 
 /// Largest number of vertices of the logged surface mesh (the grid is subsampled to it).
@@ -67,6 +68,28 @@ impl Recording {
         self.log_surface(cell)?;
         self.log_robot(cell)?;
         self.rec.log("metrics/material_sprayed_kg", &rerun::Scalars::single(outcome.sprayed_kg))?;
+        Ok(())
+    }
+
+    /// The patches spoiled on purpose after `step` (`[defects]`): their outlines on the
+    /// panel, labelled with the defect and its severity.
+    pub fn log_defects(&self, cell: &Cell, step: ProductionStep, planned: &[PlannedDefect]) -> Result<()> {
+        self.at(cell);
+        // 4 cm above the mould's mean surface: over the layers (37 mm by default).
+        let z = (cell.base_from_panel.translation.vector.z + 0.04) as f32;
+        let strips: Vec<Vec<[f32; 3]>> = planned
+            .iter()
+            .map(|d| {
+                let a = &d.area;
+                let (x0, x1, y0, y1) = (a.min_x_m as f32, a.max_x_m as f32, a.min_y_m as f32, a.max_y_m as f32);
+                vec![[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z], [x0, y0, z]]
+            })
+            .collect();
+        let labels: Vec<String> = planned.iter().map(|d| format!("{:?} {:.2}", d.defect, d.severity)).collect();
+        self.rec.log(
+            format!("world/deliberate_defects/{}", step.name()),
+            &rerun::LineStrips3D::new(strips).with_colors([rerun::Color::from_rgb(220, 0, 220)]).with_labels(labels),
+        )?;
         Ok(())
     }
 
