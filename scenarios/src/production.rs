@@ -333,6 +333,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
                     accuracy_after_footprint: None,
                     images: views.iter().filter(|x| x.step == *step).count(),
                     confusion: v.confusion.clone(),
+                    checks: Vec::new(),
                 });
             }
         }
@@ -618,6 +619,7 @@ fn score(
             crate::scenario::MouldKind::Flat => "robotic_flat",
             _ => "robotic_irregular",
         };
+        let mut scored = Vec::new();
         for (view, map) in &inspection.quality_maps {
             let truth = labels
                 .to_image(&scan.views[*view].truth_cell_id)
@@ -625,9 +627,10 @@ fn score(
             let smoothed = gfs::postprocess::labels_from_probability(&map.p_desired_filtered);
             let score = |labels: &[u8]| metrics::balanced_accuracy(&truth, labels);
             if let (Some((b, confusion)), Some((a, _)), Some((f, _))) = (score(&map.label.data), score(&smoothed.data), score(&map.label_filtered.data)) {
-                report.push_classification(checked, sample_set, [b, a, f], confusion);
+                scored.push(([b, a, f], confusion));
             }
         }
+        report.push_classification(checked, sample_set, cell.clock_s, &scored);
     }
     Ok(())
 }

@@ -8,7 +8,9 @@
 //!   `manual_flat_validation`, `robotic_flat`, `robotic_irregular`: `accuracy_before` and
 //!   `accuracy_after` the bilateral filter and `accuracy_after_footprint` the footprint
 //!   filter too (mean per-class recall), `images`, `confusion` (pixel counts before
-//!   post-processing, truth desired / undesired by row);
+//!   post-processing, truth desired / undesired by row), and for the robotic sets `checks`
+//!   (per surface check: `time_s`, `images`, `accuracy_before`, `undesired_fraction`,
+//!   `confusion`);
 //! - `commissioning.depth_compensation` and `commissioning.hand_eye` (per camera, when
 //!   calibrated) and, per thickness check, `error_uncalibrated` next to `error` (with
 //!   `commissioning.compare_uncalibrated`);
@@ -92,6 +94,24 @@ pub struct ClassificationScore {
     /// Pixels before post-processing, summed over the images: truth (row: desired,
     /// undesired) by prediction. Shows which class the errors fall in and how much of the
     /// set the professional judged undesired.
+    pub confusion: ConfusionMatrix,
+    /// The robotic sets' scores per surface check, in order (empty for the manual
+    /// validation): how the accuracy changes as the GFS has the surface worked again.
+    pub checks: Vec<CheckScore>,
+}
+
+/// The classification score of one surface check's views.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckScore {
+    /// Simulated time of the check, seconds.
+    pub time_s: f64,
+    /// Views scored.
+    pub images: usize,
+    /// Mean per-class recall before post-processing, averaged over the views.
+    pub accuracy_before: f64,
+    /// Share of the scored pixels the professional judged undesired.
+    pub undesired_fraction: f64,
+    /// Pixels before post-processing, summed over the views.
     pub confusion: ConfusionMatrix,
 }
 
@@ -401,15 +421,36 @@ impl Report {
     /// Adds one view's classification scores (before post-processing, after the bilateral
     /// filter, after the footprint filter too), averaging over views, and its confusion
     /// matrix before post-processing, summing over views.
-    pub fn push_classification(&mut self, step: CheckedStep, sample_set: &str, [before, after, footprint]: [f64; 3], confusion: ConfusionMatrix) {
+    pub fn push_classification(&mut self, step: CheckedStep, sample_set: &str, time_s: f64, views: &[([f64; 3], ConfusionMatrix)]) {
+        let Some(n_classes) = views.first().map(|(_, c)| c.n_classes) else {
+            return;
+        };
+        let mut confusion = ConfusionMatrix { n_classes, counts: vec![0; n_classes * n_classes] };
+        for (_, c) in views {
+            for (a, b) in confusion.counts.iter_mut().zip(&c.counts) {
+                *a += b;
+            }
+        }
+        let total: u64 = confusion.counts.iter().sum();
+        // The last row: truth undesired.
+        let undesired: u64 = confusion.counts[(n_classes - 1) * n_classes..].iter().sum();
+        let mean = |k: usize| views.iter().map(|(s, _)| s[k]).sum::<f64>() / views.len() as f64;
+        let check = CheckScore {
+            time_s,
+            images: views.len(),
+            accuracy_before: mean(0),
+            undesired_fraction: undesired as f64 / total.max(1) as f64,
+            confusion: confusion.clone(),
+        };
         self.add_classification(&ClassificationScore {
             step: step.name().to_owned(),
             sample_set: sample_set.to_owned(),
-            accuracy_before: before,
-            accuracy_after: Some(after),
-            accuracy_after_footprint: Some(footprint),
-            images: 1,
+            accuracy_before: mean(0),
+            accuracy_after: Some(mean(1)),
+            accuracy_after_footprint: Some(mean(2)),
+            images: views.len(),
             confusion,
+            checks: vec![check],
         });
     }
 
@@ -423,6 +464,7 @@ impl Report {
             .or_insert_with(|| ClassificationScore {
                 images: 0,
                 confusion: ConfusionMatrix { n_classes: score.confusion.n_classes, counts: vec![0; score.confusion.counts.len()] },
+                checks: Vec::new(),
                 ..score.clone()
             });
         let (n, m) = (entry.images as f64, score.images as f64);
@@ -434,6 +476,7 @@ impl Report {
             *a += b;
         }
         entry.images += score.images;
+        entry.checks.extend(score.checks.iter().cloned());
     }
 
     /// Takes in the production of another panel: its classification scores join this
@@ -580,16 +623,24 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_sets_confusion_is_the_sum_over_its_images_and_its_accuracy_the_mean() {
+    fn a_sets_confusion_is_the_sum_over_its_images_its_accuracy_the_mean_and_each_check_is_kept() {
         let mut report = Report::new(&Scenario::quickstart().expect("the built-in scenario"));
         let first = ConfusionMatrix { n_classes: 2, counts: vec![90, 10, 1, 4] };
         let second = ConfusionMatrix { n_classes: 2, counts: vec![50, 0, 5, 5] };
-        report.push_classification(CheckedStep::I, "robotic_flat", [0.8, 0.8, 0.7], first);
-        report.push_classification(CheckedStep::I, "robotic_flat", [0.7, 0.6, 0.5], second);
+        let third = ConfusionMatrix { n_classes: 2, counts: vec![10, 0, 0, 10] };
+        report.push_classification(CheckedStep::I, "robotic_flat", 100.0, &[([0.8, 0.8, 0.7], first), ([0.7, 0.6, 0.5], second)]);
+        report.push_classification(CheckedStep::I, "robotic_flat", 200.0, &[([1.0, 1.0, 1.0], third)]);
         let score = &report.classification["I"]["robotic_flat"];
-        assert_eq!(score.images, 2);
-        assert_eq!(score.confusion.counts, vec![140, 10, 6, 9]);
-        assert!((score.accuracy_before - 0.75).abs() < 1e-12);
-        assert!((score.accuracy_after_footprint.expect("scored") - 0.6).abs() < 1e-12);
+        assert_eq!(score.images, 3);
+        assert_eq!(score.confusion.counts, vec![150, 10, 6, 19]);
+        assert!((score.accuracy_before - 2.5 / 3.0).abs() < 1e-12);
+        assert!((score.accuracy_after_footprint.expect("scored") - 2.2 / 3.0).abs() < 1e-12);
+        // Per check: the first check's two views, then the second's one.
+        let checks: Vec<(f64, usize)> = score.checks.iter().map(|c| (c.time_s, c.images)).collect();
+        assert_eq!(checks, [(100.0, 2), (200.0, 1)]);
+        assert_eq!(score.checks[0].confusion.counts, vec![140, 10, 6, 9]);
+        assert!((score.checks[0].accuracy_before - 0.75).abs() < 1e-12);
+        assert!((score.checks[0].undesired_fraction - 15.0 / 165.0).abs() < 1e-12);
+        assert!((score.checks[1].undesired_fraction - 0.5).abs() < 1e-12);
     }
 }
