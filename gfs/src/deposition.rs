@@ -247,12 +247,26 @@ impl DepositionRelation {
         self.k / (speed_m_per_s.powf(self.speed_exponent) * standoff_m.powf(self.standoff_exponent))
     }
 
+    /// The thinnest pass within `limits`: at the fastest speed and whichever end of the
+    /// stand-off range deposits less (a raster's thickness barely depends on the stand-off,
+    /// and a fit may give it a small negative exponent).
+    pub fn thinnest_m(&self, limits: &NozzleLimits) -> f64 {
+        let v = limits.speed_max_m_per_s;
+        self.thickness_m(v, limits.standoff_min_m).min(self.thickness_m(v, limits.standoff_max_m))
+    }
+
+    /// The thickest pass within `limits`: at the slowest speed and whichever end of the
+    /// stand-off range deposits more.
+    pub fn thickest_m(&self, limits: &NozzleLimits) -> f64 {
+        let v = limits.speed_min_m_per_s;
+        self.thickness_m(v, limits.standoff_min_m).max(self.thickness_m(v, limits.standoff_max_m))
+    }
+
     /// The setting that deposits `thickness_m` within `limits`: the nominal stand-off and
     /// the speed that gives the thickness if that speed is in range; otherwise the speed
     /// limit and the stand-off that gives it; with as few passes as possible.
     pub fn setting_for(&self, thickness_m: f64, limits: &NozzleLimits) -> Result<NozzleSetting, Infeasible> {
-        let thinnest = self.thickness_m(limits.speed_max_m_per_s, limits.standoff_max_m);
-        let thickest = self.thickness_m(limits.speed_min_m_per_s, limits.standoff_min_m);
+        let (thinnest, thickest) = (self.thinnest_m(limits), self.thickest_m(limits));
         if thickness_m < thinnest {
             return Err(Infeasible::TooThin { min_thickness_m: thinnest });
         }
@@ -342,5 +356,24 @@ mod tests {
         }
         assert!(matches!(relation.setting_for(1e-5, &limits), Err(Infeasible::TooThin { .. })));
         assert!(matches!(relation.setting_for(0.05, &limits), Err(Infeasible::TooThick { .. })));
+    }
+
+    #[test]
+    fn a_relation_that_thickens_with_the_stand_off_is_used_within_limits_too() {
+        // A fitted raster relation whose thickness barely depends on the stand-off, with a
+        // small negative exponent (as the simulated cell's test passes give): its thinnest
+        // deposit is at the closest stand-off, not the farthest.
+        let relation = DepositionRelation { k: 9.1e-4, speed_exponent: 0.95, standoff_exponent: -0.004, rms_log_residual: 0.04, passes: 9 };
+        let limits = NozzleLimits { standoff_nominal_m: 0.2, ..NozzleLimits::default() };
+        let thinnest = relation.thickness_m(limits.speed_max_m_per_s, limits.standoff_min_m);
+        assert!(thinnest < relation.thickness_m(limits.speed_max_m_per_s, limits.standoff_max_m));
+        for h in [thinnest, 1.001 * thinnest, 3e-3, 9e-3] {
+            let s = relation.setting_for(h, &limits).unwrap_or_else(|e| panic!("{h} m: {e:?}"));
+            let deposited = relation.thickness_m(s.speed_m_per_s, s.standoff_m) * f64::from(s.passes);
+            assert!((deposited - h).abs() < 1e-6 * h, "{h} m: {s:?}");
+            assert!((limits.speed_min_m_per_s..=limits.speed_max_m_per_s).contains(&s.speed_m_per_s), "{s:?}");
+            assert!((limits.standoff_min_m..=limits.standoff_max_m).contains(&s.standoff_m), "{s:?}");
+        }
+        assert!(matches!(relation.setting_for(0.99 * thinnest, &limits), Err(Infeasible::TooThin { .. })));
     }
 }
