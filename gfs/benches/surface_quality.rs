@@ -1,5 +1,6 @@
 //! One 640×480 scan through the surface check: features at the working radius (15 mm),
-//! prediction and post-processing; and the features at all 13 study radii in one call.
+//! prediction and post-processing; the features at all 13 study radii in one call; and
+//! training the forest, as commissioning does for each classifier.
 //!
 //! The scan is a synthetic panel at 0.4 m (Helios2-like intrinsics, fx = 466 px, so
 //! 0.86 mm per pixel): half smooth with 0.1 mm noise, half with a 1 mm bumpy texture.
@@ -71,16 +72,27 @@ fn scan(width: usize, height: usize) -> (OrganizedCloud, Image<f32>, Image<u8>, 
     (OrganizedCloud { width, height, points }, Image { width, height, data: reflectance }, Image { width, height, data: labels }, k)
 }
 
-fn model(radius_m: f64) -> SurfaceModel {
+/// The first 13 features of the smaller scan's pixels (rows × 13) and their labels: the
+/// training set of the benchmark's forest.
+fn training_rows(radius_m: f64) -> (Vec<f32>, Vec<u8>) {
     let (cloud, refl, labels, k) = scan(320, 240);
     let s = SurfaceScan { cloud_in_camera: &cloud, reflectance: &refl, intrinsics: &k, world_from_camera: None };
     let f = compute_features(&s, &[radius_m], Method::Fast).expect("features").remove(0);
     let rows: Vec<usize> = (0..f.width * f.height).filter(|&i| f.pixel(i).iter().all(|v| v.is_finite())).collect();
-    let selected: Vec<usize> = (0..13).collect();
-    let x: Vec<f32> = rows.iter().flat_map(|&i| selected.iter().map(move |&c| (i, c))).map(|(i, c)| f.pixel(i)[c]).collect();
+    let x: Vec<f32> = rows.iter().flat_map(|&i| (0..SELECTED).map(move |c| (i, c))).map(|(i, c)| f.pixel(i)[c]).collect();
     let y: Vec<u8> = rows.iter().map(|&i| labels.data[i]).collect();
-    let params = ForestParams { n_trees: 64, max_depth: 16, min_samples_leaf: 1, max_features: MaxFeatures::Sqrt, seed: 1 };
-    let forest = RandomForest::fit(&x, selected.len(), &y, 2, &params).expect("trains");
+    (x, y)
+}
+
+/// Features the benchmark's forest uses.
+const SELECTED: usize = 13;
+
+/// The default search space's largest trees.
+const PARAMS: ForestParams = ForestParams { n_trees: 64, max_depth: 16, min_samples_leaf: 1, max_features: MaxFeatures::Sqrt, seed: 1 };
+
+fn model(radius_m: f64, (x, y): &(Vec<f32>, Vec<u8>)) -> SurfaceModel {
+    let selected: Vec<usize> = (0..SELECTED).collect();
+    let forest = RandomForest::fit(x, SELECTED, y, 2, &PARAMS).expect("trains");
     SurfaceModel {
         format: MODEL_FORMAT.into(),
         version: MODEL_VERSION,
@@ -151,6 +163,7 @@ struct Fixture {
     cloud: OrganizedCloud,
     reflectance: Image<f32>,
     intrinsics: Intrinsics,
+    training: (Vec<f32>, Vec<u8>),
     model: SurfaceModel,
 }
 
@@ -159,7 +172,9 @@ const RADIUS_M: f64 = 0.015;
 
 static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
     let (cloud, reflectance, _, intrinsics) = scan(640, 480);
-    Fixture { cloud, reflectance, intrinsics, model: model(RADIUS_M) }
+    let training = training_rows(RADIUS_M);
+    let model = model(RADIUS_M, &training);
+    Fixture { cloud, reflectance, intrinsics, training, model }
 });
 
 /// The benchmarks in `group`, measured by `c`'s measurement.
@@ -175,6 +190,8 @@ fn bench_in<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     let options = QualityOptions::default();
     let mut group = c.benchmark_group(group);
     group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(8));
+    let (x, y) = &fixture.training;
+    group.bench_function("train_64_trees", |b| b.iter(|| RandomForest::fit(x, SELECTED, y, 2, &PARAMS).expect("trains")));
     group.bench_function("features_fast_15mm", |b| b.iter(|| compute_features(&s, &[radius_m], Method::Fast).expect("features")));
     let features = compute_features(&s, &[radius_m], Method::Fast).expect("features").remove(0);
     group.bench_function("predict_64_trees", |b| b.iter(|| predict_probabilities(model, &features).expect("predicts")));

@@ -104,6 +104,12 @@ pub enum ForestError {
         /// Number of classes.
         n_classes: usize,
     },
+    /// More rows than a tree's bootstrap weights are packed for.
+    #[error("a forest trains on fewer than {MAX_ROWS} rows, got {rows}")]
+    TooManyRows {
+        /// Rows given.
+        rows: usize,
+    },
     /// More features than the prediction code handles.
     #[error("a forest takes at most {MAX_FEATURES} features, got {features}")]
     TooManyFeatures {
@@ -249,6 +255,10 @@ struct FlatForest {
 /// need no bounds check); wider forests are rejected at fit and load. The GFS has 26.
 pub const MAX_FEATURES: usize = 64;
 
+/// Rows a forest trains on, at most (exclusive): a row's bootstrap weight shares a 32-bit
+/// word with its class. The GFS trains on at most 200 000.
+pub const MAX_ROWS: usize = 1 << 24;
+
 /// Rows pushed through a tree together: independent traversals the processor overlaps.
 const LANES: usize = 8;
 
@@ -381,6 +391,9 @@ impl RandomForest {
         if n_features > MAX_FEATURES {
             return Err(ForestError::TooManyFeatures { features: n_features });
         }
+        if n >= MAX_ROWS {
+            return Err(ForestError::TooManyRows { rows: n });
+        }
         if let Some(row) = y.iter().position(|&l| usize::from(l) >= n_classes) {
             return Err(ForestError::Label { row, label: y[row], n_classes });
         }
@@ -464,28 +477,33 @@ fn grow_tree(data: &Binned, y: &[u8], n_classes: usize, params: &ForestParams, r
         weight[rng.random_range(0..n)] += 1;
     }
     let mut rows: Vec<u32> = (0..n as u32).filter(|&i| weight[i as usize] > 0).collect();
+    // Each row's bootstrap weight and class in one word (the weight is below
+    // `MAX_ROWS` = 2^24), so that a histogram reads one array per row besides the column.
+    let packed: Vec<u32> = weight.iter().zip(y).map(|(w, &c)| (w << 8) | u32::from(c)).collect();
     let mut tree = Tree { feature: Vec::new(), threshold: Vec::new(), children: Vec::new(), leaf_values: Vec::new() };
     let mut features: Vec<usize> = (0..n_features).collect();
     let tries = params.max_features.count(n_features);
     let min_leaf = params.min_samples_leaf.max(1) as f64;
-    let mut hist = vec![0.0f64; 256 * n_classes];
-    // Work stack of (node index, row range, depth).
+    let mut hist = vec![0u32; 256 * n_classes];
+    let (mut left, mut best_left) = (vec![0.0f64; n_classes], vec![0.0f64; n_classes]);
+    // Work stack of (node index, row range, depth, class weights): a split knows its
+    // children's class weights, so only the root's are counted.
     tree.feature.push(LEAF);
     tree.threshold.push(0.0);
     tree.children.push([0, 0]);
-    let mut stack = vec![(0usize, 0usize, rows.len(), 0usize)];
-    while let Some((node, lo, hi, depth)) = stack.pop() {
+    let mut root_totals = vec![0.0f64; n_classes];
+    for &r in &rows {
+        root_totals[usize::from(y[r as usize])] += f64::from(weight[r as usize]);
+    }
+    let mut stack = vec![(0usize, 0usize, rows.len(), 0usize, root_totals)];
+    while let Some((node, lo, hi, depth, totals)) = stack.pop() {
         let node_rows = &mut rows[lo..hi];
-        let mut totals = vec![0.0f64; n_classes];
-        for &r in node_rows.iter() {
-            totals[usize::from(y[r as usize])] += f64::from(weight[r as usize]);
-        }
         let total: f64 = totals.iter().sum();
         let pure = totals.iter().filter(|&&t| t > 0.0).count() <= 1;
         let split = if pure || depth >= params.max_depth || total < 2.0 * min_leaf {
             None
         } else {
-            best_split(data, y, &weight, node_rows, &totals, &mut features, tries, min_leaf, &mut hist, rng)
+            best_split(data, &packed, node_rows, &totals, &mut features, tries, min_leaf, &mut hist, [&mut left, &mut best_left], rng)
         };
         match split {
             None => {
@@ -510,8 +528,10 @@ fn grow_tree(data: &Binned, y: &[u8], n_classes: usize, params: &ForestParams, r
                 tree.feature[node] = split.feature as u32;
                 tree.threshold[node] = data.edges[split.feature][split.bin];
                 tree.children[node] = [left as u32, left as u32 + 1];
-                stack.push((left + 1, lo + left_end, hi, depth + 1));
-                stack.push((left, lo, lo + left_end, depth + 1));
+                // Class weights are sums of integer counts, exact in f64.
+                let right_totals = totals.iter().zip(&best_left).map(|(t, l)| t - l).collect();
+                stack.push((left + 1, lo + left_end, hi, depth + 1, right_totals));
+                stack.push((left, lo, lo + left_end, depth + 1, best_left.clone()));
             }
         }
     }
@@ -520,17 +540,24 @@ fn grow_tree(data: &Binned, y: &[u8], n_classes: usize, params: &ForestParams, r
 
 /// The best Gini split over `tries` random features (more if none of them splits, as
 /// scikit-learn does).
+///
+/// `hist` is all zeros on entry and is left so: only the bins the node's rows occupy are
+/// scanned and cleared. A deep node holds few rows, so scanning all 256 bins would cost
+/// more than building its histogram; bins outside the occupied range leave one side empty
+/// and cannot split, and empty bins inside it repeat the previous bin's score, which never
+/// beats itself, so the best split is the same as over all bins. The best split's class
+/// weights on the left are left in `best_left`.
 #[allow(clippy::too_many_arguments)]
 fn best_split(
     data: &Binned,
-    y: &[u8],
-    weight: &[u32],
+    packed: &[u32],
     rows: &[u32],
     totals: &[f64],
     features: &mut [usize],
     tries: usize,
     min_leaf: f64,
-    hist: &mut [f64],
+    hist: &mut [u32],
+    [left, best_left]: [&mut [f64]; 2],
     rng: &mut ChaCha8Rng,
 ) -> Option<Split> {
     let c = totals.len();
@@ -544,40 +571,45 @@ fn best_split(
         let pick = rng.random_range(tried..features.len());
         features.swap(tried, pick);
         let f = features[tried];
-        let n_bins = data.edges[f].len();
-        if n_bins < 2 {
+        if data.edges[f].len() < 2 {
             continue;
         }
-        let h = &mut hist[..n_bins * c];
-        h.fill(0.0);
         let column = &data.bins[f * data.n..(f + 1) * data.n];
+        let (mut first, mut last) = (u8::MAX, 0u8);
         for &r in rows {
             let r = r as usize;
-            h[usize::from(column[r]) * c + usize::from(y[r])] += f64::from(weight[r]);
+            let b = column[r];
+            (first, last) = (first.min(b), last.max(b));
+            let p = packed[r];
+            hist[usize::from(b) * c + (p & 0xff) as usize] += p >> 8;
         }
-        let mut left = vec![0.0f64; c];
+        let occupied = &mut hist[usize::from(first) * c..(usize::from(last) + 1) * c];
+        left.fill(0.0);
         let mut left_total = 0.0;
-        for b in 0..n_bins - 1 {
-            for j in 0..c {
-                left[j] += h[b * c + j];
+        // The last occupied bin would leave nothing on the right.
+        for (b, counts) in (usize::from(first)..usize::from(last)).zip(occupied.chunks_exact(c)) {
+            for (l, &h) in left.iter_mut().zip(counts) {
+                *l += f64::from(h);
+                left_total += f64::from(h);
             }
-            left_total += h[b * c..(b + 1) * c].iter().sum::<f64>();
             let right_total = total - left_total;
             if left_total < min_leaf || right_total < min_leaf {
                 continue;
             }
             let mut l2 = 0.0;
             let mut r2 = 0.0;
-            for j in 0..c {
-                l2 += left[j] * left[j];
-                let rj = totals[j] - left[j];
+            for (l, t) in left.iter().zip(totals) {
+                l2 += l * l;
+                let rj = t - l;
                 r2 += rj * rj;
             }
             let score = l2 / left_total + r2 / right_total;
             if score > parent + 1e-12 * total && best.as_ref().is_none_or(|s| score > s.score) {
                 best = Some(Split { feature: f, bin: b, score });
+                best_left.copy_from_slice(left);
             }
         }
+        occupied.fill(0);
     }
     best
 }
@@ -635,6 +667,8 @@ mod tests {
         assert!(matches!(RandomForest::fit(&[1.0, f32::NAN], 2, &[0], 2, &ForestParams::default()), Err(ForestError::NotFinite { row: 0, feature: 1, .. })));
         assert!(matches!(RandomForest::fit(&[1.0, 2.0], 2, &[3], 2, &ForestParams::default()), Err(ForestError::Label { .. })));
         assert!(matches!(RandomForest::fit(&[1.0, 2.0, 3.0], 2, &[0], 2, &ForestParams::default()), Err(ForestError::Shape { .. })));
+        let rows = MAX_ROWS;
+        assert_eq!(RandomForest::fit(&vec![0.0; rows], 1, &vec![0; rows], 2, &ForestParams::default()), Err(ForestError::TooManyRows { rows }));
     }
 
     #[test]
