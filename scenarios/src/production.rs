@@ -31,7 +31,7 @@ use crate::defects;
 use crate::inspection::{AveragedView, Design, GfsStation, Inspection, cell_data};
 use crate::metrics;
 use crate::recording::Recording;
-use crate::report::{ClassificationScore, CommissioningReport, DecisionEntry, DeliberateDefectEntry, Report, ThicknessCheckReport};
+use crate::report::{ClassificationScore, CommissioningReport, CommissioningTiming, DecisionEntry, DeliberateDefectEntry, Report, ThicknessCheckReport};
 use crate::scenario::{Scenario, StrategyKind};
 
 /// Modelled GFS processing time per view, seconds, added to the cell clock so that runs stay
@@ -58,8 +58,9 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
     let mut cell = Cell::new(scenario)?;
     let bar = progress_bar(options.progress);
     bar.set_message("commissioning: calibration, test passes, classifier training");
-    let (mut station, commissioning) = commission(scenario, &mut cell, out_dir, &bar)?;
+    let (mut station, commissioning, timing) = commission(scenario, &mut cell, out_dir, &bar)?;
     report.commissioning = commissioning;
+    report.timing.commissioning = timing;
     report.timing.commissioning_wall_s = wall.elapsed().as_secs_f64();
     produce(scenario, &mut cell, &station, &mut report, out_dir, options.recording, &bar)?;
     if scenario.strategy.compare_naive && scenario.strategy.kind == StrategyKind::Feedback {
@@ -229,10 +230,18 @@ fn progress_bar(show: bool) -> ProgressBar {
 
 /// Commissions the GFS: design exports, depth compensation and hand–eye (when the scenario
 /// asks), reflectance calibration, deposition relation, classifiers.
-fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &ProgressBar) -> Result<(GfsStation, CommissioningReport)> {
+fn commission(
+    scenario: &Scenario,
+    cell: &mut Cell,
+    out_dir: &Path,
+    bar: &ProgressBar,
+) -> Result<(GfsStation, CommissioningReport, CommissioningTiming)> {
     let seed = scenario.scenario.seed;
     let spec = &scenario.commissioning;
     let mut report = CommissioningReport::default();
+    let mut timing = CommissioningTiming::default();
+    let mut stage = Instant::now();
+    let mut lap = move || std::mem::replace(&mut stage, Instant::now()).elapsed().as_secs_f64();
     let thermal = ThermalState { sensor_temperature_c: cell.rig.cameras[0].camera.config().systematic.calibration_temperature_c };
     let depth = if spec.depth_compensation {
         bar.set_message("commissioning: depth compensation");
@@ -303,8 +312,10 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
     };
     let cameras = models(true)?;
     let uncalibrated = if spec.compare_uncalibrated { Some(models(false)?) } else { None };
+    timing.calibration_wall_s = lap();
     bar.set_message("commissioning: deposition test passes");
     let (deposition, passes) = commissioning::deposition_test_passes(scenario, sim::rng::sub_seed(seed, "test-passes"))?;
+    timing.test_passes_wall_s = lap();
     report.deposition = Some(deposition);
     report.test_passes = passes;
     let (design_gfrc, design_total) = designs(scenario, cell, out_dir)?;
@@ -317,7 +328,9 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
     };
     let models = if scenario.classifiers.enabled {
         bar.set_message("commissioning: manual samples and classifier training");
+        lap(); // the designs' export above is no stage of its own
         let views = manual_views(scenario, cell, &cameras[0], &thermal)?;
+        timing.manual_samples_wall_s = lap();
         let outcomes = commissioning::train_classifiers(&views, scenario)?;
         for (step, outcome) in &outcomes {
             if let Some(v) = &outcome.model.validation {
@@ -337,6 +350,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
                 });
             }
         }
+        timing.training_wall_s = lap();
         commissioning::models(&outcomes)
     } else {
         Vec::new()
@@ -372,7 +386,7 @@ fn commission(scenario: &Scenario, cell: &mut Cell, out_dir: &Path, bar: &Progre
         models,
         quality,
     };
-    Ok((station, report))
+    Ok((station, report, timing))
 }
 
 /// The design surfaces of `cell`'s panel as the GFS gets them: exported to STL in `out_dir`

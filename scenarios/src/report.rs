@@ -266,11 +266,26 @@ pub struct StepRecord {
     pub surface_wall_s: f64,
 }
 
+/// Wall times of commissioning's stages, seconds.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct CommissioningTiming {
+    /// Depth compensation, reflectance and hand-eye calibration.
+    pub calibration_wall_s: f64,
+    /// The deposition test passes and the fit of their relation.
+    pub test_passes_wall_s: f64,
+    /// Making, labelling and imaging the manual samples.
+    pub manual_samples_wall_s: f64,
+    /// Training the classifiers and scoring them on the held-out pixels.
+    pub training_wall_s: f64,
+}
+
 /// Timing of the run.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Timing {
     /// Wall time of commissioning (calibration, test passes, training), seconds.
     pub commissioning_wall_s: f64,
+    /// Commissioning's stages.
+    pub commissioning: CommissioningTiming,
     /// Wall time of the whole run, seconds.
     pub total_wall_s: f64,
     /// Simulated time of the production, seconds.

@@ -5,13 +5,16 @@ use spraycell_tests::{ci_size, load, panel, run};
 /// The report without what is measured rather than simulated (wall times).
 fn deterministic_part(report: &scenarios::report::Report) -> serde_json::Value {
     let mut value = serde_json::to_value(report).expect("serialisable");
-    let timing = value.get_mut("timing").and_then(|t| t.as_object_mut()).expect("timing");
-    timing.remove("commissioning_wall_s");
-    timing.remove("total_wall_s");
-    for step in timing.get_mut("steps").and_then(|s| s.as_object_mut()).expect("steps").values_mut() {
-        step.as_object_mut().expect("a step record").retain(|key, _| !key.ends_with("_wall_s"));
-    }
+    without_wall_times(value.get_mut("timing").expect("timing"));
     value
+}
+
+/// Removes every `*_wall_s` key from `value` and the objects inside it.
+fn without_wall_times(value: &mut serde_json::Value) {
+    if let Some(object) = value.as_object_mut() {
+        object.retain(|key, _| !key.ends_with("_wall_s"));
+        object.values_mut().for_each(without_wall_times);
+    }
 }
 
 #[test]
