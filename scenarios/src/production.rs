@@ -239,6 +239,7 @@ fn commission(
     let seed = scenario.scenario.seed;
     let spec = &scenario.commissioning;
     let mut report = CommissioningReport::default();
+    let (design_gfrc, design_total) = designs(scenario, cell, out_dir)?;
     let mut timing = CommissioningTiming::default();
     let mut stage = Instant::now();
     let mut lap = move || std::mem::replace(&mut stage, Instant::now()).elapsed().as_secs_f64();
@@ -318,7 +319,6 @@ fn commission(
     timing.test_passes_wall_s = lap();
     report.deposition = Some(deposition);
     report.test_passes = passes;
-    let (design_gfrc, design_total) = designs(scenario, cell, out_dir)?;
     let footprint = scenario.gfs.footprint_m2;
     let quality = QualityOptions {
         footprint_m2: footprint,
@@ -328,7 +328,6 @@ fn commission(
     };
     let models = if scenario.classifiers.enabled {
         bar.set_message("commissioning: manual samples and classifier training");
-        lap(); // the designs' export above is no stage of its own
         let views = manual_views(scenario, cell, &cameras[0], &thermal)?;
         timing.manual_samples_wall_s = lap();
         let outcomes = commissioning::train_classifiers(&views, scenario)?;
