@@ -16,7 +16,8 @@
 //!   `commissioning.compare_uncalibrated`);
 //! - `decisions`: the workflow's decisions with reasons and simulated times;
 //! - `deliberate_defects` (with `[defects]`): the patches the experimenter spoiled;
-//! - `timing`: wall time per stage, simulated time per step;
+//! - `timing`: wall time per stage (commissioning's under `timing.commissioning`), simulated
+//!   time per step;
 //! - `baseline` (with `strategy.compare_naive`) and `transfer` (with `[transfer]`): the other
 //!   panel's `outcome`, `thickness`, `decisions`, `material` and simulated time, same keys.
 
