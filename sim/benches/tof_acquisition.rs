@@ -3,6 +3,9 @@
 //! * `acquisition/*`: one 30-frame 640 x 480 acquisition with 2 x 2 sub-rays of a 1 m x 1 m
 //!   wavy, partly wet panel at 1 mm cells (1001 x 1001) from 0.4 m, with and without
 //!   multipath (target: under 0.5 s with multipath on this two-core machine).
+//! * `acquisition/640x480_2x2_4f_sphere_on_post`: one 4-frame capture of the hand–eye
+//!   target (a sphere on a post above a plate, primitives only) from 0.45 m, as the
+//!   commissioning takes 96 of per camera.
 //! * `heightfield_raycast/*`: 100 000 camera rays against the same grid, this crate's tiled
 //!   DDA against parry3d-f64's `HeightField` (the alternative the issue asked to measure).
 
@@ -11,11 +14,11 @@
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use sim::surface::SurfaceGrid;
 use sim::tof::raycast::Ray;
 use sim::tof::rig::look_at;
-use sim::tof::{Camera, CameraConfig, Scene, ThermalState};
+use sim::tof::{Camera, CameraConfig, Scene, SphereTarget, ThermalState};
 
 fn panel() -> SurfaceGrid {
     let (n, cell) = (1001, 0.001);
@@ -57,6 +60,17 @@ fn acquisition(c: &mut Criterion) {
             });
         }
     }
+    let target = SphereTarget::on_post(Isometry3::translation(0.0, 0.0, 0.0)).expect("target");
+    let mut scene = Scene::new();
+    scene.extend(target.objects()).expect("valid target");
+    let eye = Point3::new(0.12, -0.08, 0.2 + 0.45);
+    let pose = look_at(&eye, &target.centres_world_m[0], &Vector3::y()).expect("pose");
+    let config = CameraConfig::default();
+    let camera = Camera::new(config.clone(), 1).expect("camera");
+    let thermal = ThermalState::calibrated(&config.systematic);
+    group.bench_function("640x480_2x2_4f_sphere_on_post", |b| {
+        b.iter(|| camera.acquire(&scene, &pose, 4, &thermal, 7).expect("acquisition"))
+    });
     group.finish();
 }
 

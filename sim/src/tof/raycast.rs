@@ -453,8 +453,11 @@ impl Scene<'_> {
     /// primitives' hits of `ray`, range in `(0, t_max)`.
     pub(crate) fn cast_objects(&self, ray: &Ray, nearest: Option<Hit>, t_max: f64) -> Option<Hit> {
         let mut best = nearest;
-        for object in &self.objects {
+        for (object, bound) in self.objects.iter().zip(&self.bounds) {
             let limit = best.map_or(t_max, |h| h.range_m);
+            if bound.excludes(&ray.origin, &ray.dir, limit) {
+                continue;
+            }
             if let Some(h) = object.cast(ray, limit) {
                 best = Some(h);
             }
@@ -625,6 +628,58 @@ mod tests {
             .cast(&ray([0.1, 0.2, 0.0], [0.0, 0.0, 1.0]), 10.0)
             .expect("mesh hit");
         assert!((t - 3.0).abs() < 1e-9 && n.z.abs() > 0.999);
+    }
+
+    #[test]
+    fn bounding_spheres_never_hide_a_hit() {
+        // Every kind of primitive, some overlapping, cast from inside and outside them with
+        // range limits that cut some hits: the scene's answer (bounds first) must be the
+        // exact tests' answer for every ray.
+        let m = Material::matte(0.5).expect("material");
+        let tilt = UnitQuaternion::from_euler_angles(0.4, -0.2, 0.9);
+        let mesh = crate::tof::scene::TriangleMesh::new(
+            "wedge",
+            &[Point3::new(0.3, -0.3, 0.9), Point3::new(0.6, -0.3, 1.1), Point3::new(0.45, 0.0, 1.0)],
+            &[[0, 1, 2]],
+        )
+        .expect("mesh");
+        let shapes = [
+            Shape::Sphere { centre_m: Point3::new(0.0, 0.0, 1.0), radius_m: 0.1 },
+            Shape::Rectangle { world_from_local: Isometry3::from_parts(Translation3::new(0.1, 0.2, 1.3), tilt), half_extents_m: [0.3, 0.1] },
+            Shape::Checkerboard {
+                world_from_local: Isometry3::from_parts(Translation3::new(-0.2, 0.0, 1.5), tilt.inverse()),
+                half_extents_m: [0.2, 0.4],
+                square_m: 0.02,
+                dark_albedo: 0.1,
+            },
+            Shape::Cuboid { world_from_local: Isometry3::from_parts(Translation3::new(0.05, -0.1, 1.05), tilt), half_extents_m: Vector3::new(0.02, 0.03, 0.2) },
+            Shape::Capsule { a_m: Point3::new(-0.4, -0.2, 0.8), b_m: Point3::new(0.2, 0.3, 1.2), radius_m: 0.04 },
+            Shape::Mesh(Arc::new(mesh)),
+        ];
+        let mut scene = Scene::new();
+        let objects: Vec<SceneObject> = shapes.into_iter().map(|shape| SceneObject { shape, material: m }).collect();
+        scene.extend(objects.iter().cloned()).expect("valid shapes");
+        let exact = |r: &Ray, t_max: f64| {
+            objects.iter().fold(None::<Hit>, |best, o| o.cast(r, best.map_or(t_max, |h| h.range_m)).or(best))
+        };
+        let mut hits = 0;
+        for k in 0..20_000 {
+            let f = k as f64;
+            // Origins in front of the objects and inside some of them (the sphere's centre,
+            // the cuboid's), directions over a wide cone.
+            let origin = match k % 4 {
+                0 => [0.0, 0.0, 1.0],
+                1 => [0.05, -0.1, 1.05],
+                _ => [0.3 * (f * 0.37).sin(), 0.3 * (f * 0.11).cos(), 0.2 * (f * 0.05).sin()],
+            };
+            let dir = [0.6 * (f * 0.013).sin(), 0.6 * (f * 0.0071).cos(), if k % 7 == 0 { -1.0 } else { 1.0 }];
+            let r = ray(origin, dir);
+            let t_max = if k % 3 == 0 { 0.9 + 0.5 * (f * 0.003).sin() } else { 10.0 };
+            let want = exact(&r, t_max);
+            hits += usize::from(want.is_some());
+            assert_eq!(scene.cast(&r, t_max), want, "ray {k}: {r:?}, t_max {t_max}");
+        }
+        assert!(hits > 5_000, "only {hits} rays hit anything");
     }
 
     #[test]

@@ -159,6 +159,54 @@ impl Shape {
             Self::Mesh(_) => Ok(()),
         }
     }
+
+    /// A sphere that encloses the shape: a ray that misses it cannot hit the shape.
+    fn bounding_sphere(&self) -> BoundingSphere {
+        let (centre_m, radius_m) = match self {
+            Self::Rectangle { world_from_local, half_extents_m } | Self::Checkerboard { world_from_local, half_extents_m, .. } => {
+                (Point3::from(world_from_local.translation.vector), half_extents_m[0].hypot(half_extents_m[1]))
+            }
+            Self::Cuboid { world_from_local, half_extents_m } => (Point3::from(world_from_local.translation.vector), half_extents_m.norm()),
+            Self::Sphere { centre_m, radius_m } => (*centre_m, *radius_m),
+            Self::Capsule { a_m, b_m, radius_m } => (nalgebra::center(a_m, b_m), 0.5 * (b_m - a_m).norm() + radius_m),
+            Self::Mesh(mesh) => {
+                let aabb = mesh.mesh.local_aabb();
+                let (c, h) = (aabb.center(), aabb.half_extents());
+                (Point3::new(c.x, c.y, c.z), Vector3::new(h.x, h.y, h.z).norm())
+            }
+        };
+        // Padded by a micrometre (and a relative 1e-9) so that rounding in the exact test
+        // never finds a hit the bound ruled out.
+        BoundingSphere {
+            centre_m,
+            radius_m: radius_m * (1.0 + 1e-9) + 1e-6,
+        }
+    }
+}
+
+/// A sphere enclosing a primitive, kept beside it in the [`Scene`]: most of a camera's rays
+/// miss most primitives, and this test (a dot product) rules them out before the exact one
+/// (a change of frame and a slab or quadric test).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BoundingSphere {
+    centre_m: Point3<f64>,
+    radius_m: f64,
+}
+
+impl BoundingSphere {
+    /// Whether the ray of unit direction `dir` from `origin` certainly has no point of the
+    /// sphere at a range below `t_max`.
+    pub(crate) fn excludes(&self, origin: &Point3<f64>, dir: &Vector3<f64>, t_max: f64) -> bool {
+        let v = self.centre_m - origin;
+        let along = v.dot(dir);
+        let r2 = self.radius_m * self.radius_m;
+        let d2 = v.norm_squared();
+        if d2 <= r2 {
+            return false; // the origin is inside
+        }
+        // Behind the origin, beyond the range limit, or passing wide of the sphere.
+        along <= 0.0 || along - self.radius_m >= t_max || d2 - along * along > r2
+    }
 }
 
 fn check_finite_point(key: &str, p: &Point3<f64>) -> Result<(), TofError> {
@@ -183,6 +231,8 @@ pub struct SceneObject {
 pub struct Scene<'g> {
     pub(crate) surface: Option<HeightfieldIndex<'g>>,
     pub(crate) objects: Vec<SceneObject>,
+    /// One per primitive, in the same order.
+    pub(crate) bounds: Vec<BoundingSphere>,
 }
 
 impl<'g> Scene<'g> {
@@ -196,6 +246,7 @@ impl<'g> Scene<'g> {
         Self {
             surface: Some(grid.ray_index()),
             objects: Vec::new(),
+            bounds: Vec::new(),
         }
     }
 
@@ -204,6 +255,7 @@ impl<'g> Scene<'g> {
         object.shape.check()?;
         check_in("albedo", f64::from(object.material.albedo), 0.0, 1.0)?;
         check_in("water_film", f64::from(object.material.water_film), 0.0, 1.0)?;
+        self.bounds.push(object.shape.bounding_sphere());
         self.objects.push(object);
         Ok(())
     }
