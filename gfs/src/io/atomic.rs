@@ -40,22 +40,71 @@ pub fn write_atomic(
     Ok(())
 }
 
-/// Writes a set of files into `dir` together: `write` puts the files `names` into a
-/// temporary directory inside `dir` (its argument), and they are moved into `dir` only when
-/// `write` succeeded for all of them. On an error nothing of the set is left in `dir` (a
-/// failed rename partway leaves the files moved so far, each whole).
+/// Writes a set of files into `dir` together: `write` puts the files `names` (plain file
+/// names) into a temporary directory inside `dir` (its argument), and they replace those of
+/// `dir` only when `write` succeeded for all of them. On any error `dir` is left as it was:
+/// files of an earlier set that were already replaced are put back, and directories this
+/// call created are removed again. (A crash partway through the moves can still leave a
+/// mixed set; the moves are renames within one directory, so that window is short.)
 pub fn write_together(dir: &Path, names: &[&str], write: impl FnOnce(&Path) -> Result<(), IoError>) -> Result<(), IoError> {
-    std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_owned(), source })?;
-    let staging = tempfile::Builder::new()
-        .prefix(".staging-")
-        .tempdir_in(dir)
-        .map_err(|source| IoError::Write { path: dir.to_owned(), source })?;
-    write(staging.path())?;
-    for name in names {
-        std::fs::rename(staging.path().join(name), dir.join(name))
-            .map_err(|source| IoError::Write { path: dir.join(name), source })?;
+    // The directories create_dir_all will make, deepest first, to remove on failure.
+    let created: Vec<&Path> = dir.ancestors().take_while(|d| !d.as_os_str().is_empty() && !d.exists()).collect();
+    std::fs::create_dir_all(dir).map_err(write_error(dir))?;
+    let result = stage_and_replace(dir, names, write);
+    if result.is_err() {
+        for d in &created {
+            // remove_dir only removes an empty directory: nothing else is ever lost.
+            let _ = std::fs::remove_dir(d);
+        }
     }
-    Ok(())
+    result
+}
+
+/// The error of an I/O failure writing or moving `path`.
+fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
+    move |source| IoError::Write { path: path.to_owned(), source }
+}
+
+/// [`write_together`] once `dir` exists.
+fn stage_and_replace(dir: &Path, names: &[&str], write: impl FnOnce(&Path) -> Result<(), IoError>) -> Result<(), IoError> {
+    if let Some(name) = names.iter().find(|n| Path::new(n).file_name() != Some(std::ffi::OsStr::new(n))) {
+        return Err(IoError::format(dir.join(name), "a file of a set must be a plain file name"));
+    }
+    if let Some(name) = names.iter().find(|n| dir.join(n).is_dir()) {
+        return Err(IoError::format(dir.join(name), "is a directory; it would be replaced by a file"));
+    }
+    let staging = tempfile::Builder::new().prefix(".staging-").tempdir_in(dir).map_err(write_error(dir))?;
+    write(staging.path())?;
+    let previous = staging.path().join(".previous");
+    std::fs::create_dir(&previous).map_err(write_error(&previous))?;
+    // The earlier set's files go aside first, then the new ones in; an error undoes the
+    // moves made so far in reverse.
+    let (mut set_aside, mut moved_in) = (Vec::new(), Vec::new());
+    let mut moves = || -> Result<(), IoError> {
+        for name in names {
+            let target = dir.join(name);
+            if target.symlink_metadata().is_ok() {
+                std::fs::rename(&target, previous.join(name)).map_err(write_error(&target))?;
+                set_aside.push(*name);
+            }
+        }
+        for name in names {
+            let target = dir.join(name);
+            std::fs::rename(staging.path().join(name), &target).map_err(write_error(&target))?;
+            moved_in.push(*name);
+        }
+        Ok(())
+    };
+    let result = moves();
+    if result.is_err() {
+        for name in moved_in {
+            let _ = std::fs::remove_file(dir.join(name));
+        }
+        for name in set_aside {
+            let _ = std::fs::rename(previous.join(name), dir.join(name));
+        }
+    }
+    result
 }
 
 #[cfg(test)]
@@ -72,7 +121,7 @@ mod tests {
         })
         .expect_err("the second file fails");
         assert!(err.to_string().contains("b.txt"), "{err}");
-        assert_eq!(std::fs::read_dir(&out).expect("list").count(), 0, "nothing of the set is left");
+        assert!(!out.exists(), "nothing of the set is left, nor the directory made for it");
         write_together(&out, &["a.txt", "b.txt"], |staging| {
             write_atomic(&staging.join("a.txt"), |w| w.write_all(b"a"))?;
             write_atomic(&staging.join("b.txt"), |w| w.write_all(b"b"))
@@ -81,6 +130,36 @@ mod tests {
         let mut names: Vec<_> = std::fs::read_dir(&out).expect("list").map(|e| e.expect("entry").file_name()).collect();
         names.sort();
         assert_eq!(names, ["a.txt", "b.txt"]);
+    }
+
+    #[test]
+    fn a_failed_set_puts_the_earlier_set_back_and_removes_the_directories_it_made() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let out = root.path().join("run").join("check");
+        let write = |a: &'static str, b: Option<&'static str>| {
+            move |staging: &Path| {
+                write_atomic(&staging.join("a.txt"), |w| w.write_all(a.as_bytes()))?;
+                b.map_or(Ok(()), |b| write_atomic(&staging.join("b.txt"), |w| w.write_all(b.as_bytes())))
+            }
+        };
+        // A first write into a new nested directory that fails leaves no directory.
+        let names = ["a.txt", "b.txt"];
+        write_together(&out, &names, |_| Err(IoError::format(out.join("a.txt"), "simulated failure"))).expect_err("fails");
+        assert_eq!(std::fs::read_dir(root.path()).expect("list").count(), 0, "run/check removed again");
+        write_together(&out, &names, write("old a", Some("old b"))).expect("the first set");
+        // The writer forgets b.txt: a.txt was already replaced when b.txt's move fails.
+        let err = write_together(&out, &names, write("new a", None)).expect_err("b.txt is missing");
+        assert!(err.to_string().contains("b.txt"), "{err}");
+        let read = |name: &str| std::fs::read_to_string(out.join(name)).expect("read");
+        assert_eq!((read("a.txt").as_str(), read("b.txt").as_str()), ("old a", "old b"), "the earlier set is back");
+        assert_eq!(std::fs::read_dir(&out).expect("list").count(), 2, "no staging left");
+        // A directory where a file of the set goes is refused before anything moves.
+        std::fs::create_dir(out.join("c.txt")).expect("mkdir");
+        let err = write_together(&out, &["a.txt", "c.txt"], write("new a", None)).expect_err("c.txt is a directory");
+        assert!(err.to_string().contains("c.txt") && err.to_string().contains("directory"), "{err}");
+        assert_eq!(read("a.txt"), "old a");
+        write_together(&out, &names, write("new a", Some("new b"))).expect("the second set");
+        assert_eq!((read("a.txt").as_str(), read("b.txt").as_str()), ("new a", "new b"));
     }
 
     #[test]
