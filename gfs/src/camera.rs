@@ -221,20 +221,52 @@ impl Intrinsics {
         Some(Unit::new_normalize(Vector3::new(n.x, n.y, 1.0)))
     }
 
-    /// The undistorted normalised coordinates of every pixel, row-major, computed once so
-    /// that unprojecting a whole image is a multiply per pixel. Pixels whose distortion
-    /// cannot be inverted are NaN.
-    pub fn normalised_grid(&self) -> Vec<[f32; 2]> {
-        let mut grid = Vec::with_capacity(self.width * self.height);
-        for v in 0..self.height {
-            for u in 0..self.width {
-                grid.push(match self.undistort_pixel(u as f64, v as f64) {
+    /// The undistorted normalised coordinates of every pixel, computed once per lens so
+    /// that unprojecting a whole image is a multiply per pixel (rows in parallel).
+    pub fn normalised_grid(&self) -> NormalisedGrid {
+        use rayon::prelude::*;
+        let coords = (0..self.height)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                (0..self.width).map(move |u| match self.undistort_pixel(u as f64, v as f64) {
                     Some(n) => [n.x as f32, n.y as f32],
                     None => [f32::NAN; 2],
-                });
-            }
+                })
+            })
+            .collect();
+        NormalisedGrid {
+            width: self.width,
+            height: self.height,
+            coords,
         }
-        grid
+    }
+}
+
+/// The undistorted normalised image coordinates `(X/Z, Y/Z)` of every pixel of a lens,
+/// row-major; NaN where the distortion cannot be inverted. Iterating it (or indexing it, as
+/// a slice) gives the pixels in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NormalisedGrid {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// `width x height` coordinates, row-major.
+    pub coords: Vec<[f32; 2]>,
+}
+
+impl std::ops::Deref for NormalisedGrid {
+    type Target = [[f32; 2]];
+    fn deref(&self) -> &Self::Target {
+        &self.coords
+    }
+}
+
+impl<'a> IntoIterator for &'a NormalisedGrid {
+    type Item = &'a [f32; 2];
+    type IntoIter = std::slice::Iter<'a, [f32; 2]>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.coords.iter()
     }
 }
 

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Point3};
 
-use crate::camera::Intrinsics;
+use crate::camera::{Intrinsics, NormalisedGrid};
 use crate::image::Image;
 
 /// Why a cloud could not be built.
@@ -33,17 +33,18 @@ impl OrganizedCloud {
     /// Unprojects a depth image (metres along the optical axis, NaN invalid) into the
     /// camera optical frame.
     pub fn from_depth(depth: &Image<f32>, intrinsics: &Intrinsics) -> Result<Self, CloudError> {
-        if (depth.width, depth.height) != (intrinsics.width, intrinsics.height) {
-            return Err(CloudError::SizeMismatch {
-                depth: (depth.width, depth.height),
-                intrinsics: (intrinsics.width, intrinsics.height),
-            });
-        }
-        let grid = intrinsics.normalised_grid();
+        Self::check_size(depth, (intrinsics.width, intrinsics.height))?;
+        Self::from_depth_on(depth, &intrinsics.normalised_grid())
+    }
+
+    /// [`from_depth`](Self::from_depth) with the lens's grid computed once by the caller:
+    /// for many images of one camera.
+    pub fn from_depth_on(depth: &Image<f32>, grid: &NormalisedGrid) -> Result<Self, CloudError> {
+        Self::check_size(depth, (grid.width, grid.height))?;
         let points = depth
             .data
             .iter()
-            .zip(&grid)
+            .zip(grid)
             .map(|(&z, &[nx, ny])| {
                 if z.is_finite() {
                     Point3::new(nx * z, ny * z, z)
@@ -57,6 +58,16 @@ impl OrganizedCloud {
             height: depth.height,
             points,
         })
+    }
+
+    fn check_size(depth: &Image<f32>, lens: (usize, usize)) -> Result<(), CloudError> {
+        if (depth.width, depth.height) != lens {
+            return Err(CloudError::SizeMismatch {
+                depth: (depth.width, depth.height),
+                intrinsics: lens,
+            });
+        }
+        Ok(())
     }
 
     /// The same cloud expressed in another frame: `target_from_source * point`.

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::acquisition::{self, AcquisitionConfig, AcquisitionError, AveragedFrame};
-use crate::camera::{CameraError, Intrinsics};
+use crate::camera::{CameraError, Intrinsics, NormalisedGrid};
 use crate::depth_compensation::{DepthCompensation, DepthCompensationError};
 use crate::frame::RawFrame;
 use crate::image::Image;
@@ -96,7 +96,7 @@ pub struct CameraModel {
     /// One-bounce multipath correction from the measured surface, if enabled (it needs
     /// the reflectance calibration).
     pub multipath: Option<MultipathCorrection>,
-    grid: Vec<[f32; 2]>,
+    grid: NormalisedGrid,
 }
 
 impl CameraModel {
@@ -239,7 +239,7 @@ pub fn georeference(
     let mut points_camera: Vec<Vector3<f32>> = depth
         .data
         .par_iter()
-        .zip(&camera.grid)
+        .zip(&camera.grid.coords)
         .map(|(&z, &[x, y])| if z.is_finite() { Vector3::new(x * z, y * z, z) } else { Vector3::repeat(f32::NAN) })
         .collect();
     let base_from_camera = base_from_tool0 * camera.tool0_from_camera;

@@ -9,6 +9,7 @@
 use nalgebra::{Matrix3, Matrix4, Point3, Vector3, Vector4};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use thiserror::Error;
 
 /// RANSAC iterations.
@@ -70,22 +71,24 @@ pub fn fit_sphere(
     if points.len() < 4 {
         return Err(not_found(0));
     }
+    // The hypotheses are drawn in sequence from the seeded stream and scored in parallel;
+    // the best is the first of the highest score in drawing order, whatever the threads.
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let hypotheses: Vec<[usize; 4]> = (0..ITERATIONS).map(|_| std::array::from_fn(|_| rng.random_range(0..points.len()))).collect();
     let step = (points.len() / SCORE_SAMPLE).max(1);
-    let score_set: Vec<&Point3<f64>> = points.iter().step_by(step).collect();
-    let count = |c: &Point3<f64>, set: &[&Point3<f64>]| set.iter().filter(|p| ((**p - c).norm() - radius_m).abs() <= tolerance_m).count();
-    let mut best: Option<(usize, Point3<f64>)> = None;
-    for _ in 0..ITERATIONS {
-        let idx: [usize; 4] = std::array::from_fn(|_| rng.random_range(0..points.len()));
-        let Some((c, r)) = algebraic_sphere(&idx.map(|i| points[i])) else { continue };
-        if (r - radius_m).abs() > 0.1 * radius_m {
-            continue;
-        }
-        let score = count(&c, &score_set);
-        if best.is_none_or(|(s, _)| score > s) {
-            best = Some((score, c));
-        }
-    }
+    let score_set: Vec<Vector3<f64>> = points.iter().step_by(step).map(|p| p.coords).collect();
+    // Within the tolerance of the surface: (R - tol)² ≤ |p - c|² ≤ (R + tol)², no root.
+    let (near2, far2) = ((radius_m - tolerance_m).max(0.0).powi(2), (radius_m + tolerance_m).powi(2));
+    let count = |c: &Point3<f64>| score_set.iter().filter(|p| (near2..=far2).contains(&(*p - c.coords).norm_squared())).count();
+    let best = hypotheses
+        .par_iter()
+        .enumerate()
+        .filter_map(|(k, idx)| {
+            let (c, r) = algebraic_sphere(&idx.map(|i| points[i]))?;
+            ((r - radius_m).abs() <= 0.1 * radius_m).then(|| (count(&c), k, c))
+        })
+        .reduce_with(|a, b| if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a })
+        .map(|(score, _, c)| (score, c));
     let Some((_, mut centre)) = best else { return Err(not_found(0)) };
     let mut inliers: Vec<Point3<f64>> = Vec::new();
     for _ in 0..10 {

@@ -26,6 +26,7 @@
 use anyhow::{Context, Result, bail};
 use gfs::acquisition::AcquisitionConfig;
 use gfs::acquisition::AveragedFrame;
+use gfs::camera::{Intrinsics, NormalisedGrid};
 use gfs::cloud::OrganizedCloud;
 use gfs::deposition::{DepositionRelation, TestPass};
 use gfs::depth_compensation::{DepthCompensation, DepthFitConfig, DepthFitReport, PlaneCapture, PlaneInCamera};
@@ -292,12 +293,18 @@ pub fn calibrate_hand_eye(
         .with_context(|| format!("rendering the hand-eye captures of {name}"))?;
         // The GFS's side: frames and reported poses only.
         let mut views: Vec<(Isometry3<f64>, Vec<SphereFit>)> = Vec::with_capacity(captures.len());
+        // The camera's lens grid, computed again only if a capture reports other intrinsics.
+        let mut lens: Option<(Intrinsics, NormalisedGrid)> = None;
         for (k, (capture, m)) in captures.iter().zip(&flange).enumerate() {
             let (data, mut averaged) = calibration_frame(&capture.acquisition, &name, m.reported_base_from_tool0, thermal)?;
             if let Some(Some(c)) = compensations.get(index) {
                 c.apply(&mut averaged.depth_m, Some(data.temperature_c)).context("compensating a hand-eye capture")?;
             }
-            let cloud = OrganizedCloud::from_depth(&averaged.depth_m, &data.intrinsics).context("unprojecting a hand-eye capture")?;
+            if lens.as_ref().is_some_and(|(k, _)| *k != data.intrinsics) {
+                lens = None;
+            }
+            let (_, grid) = lens.get_or_insert_with(|| (data.intrinsics, data.intrinsics.normalised_grid()));
+            let cloud = OrganizedCloud::from_depth_on(&averaged.depth_m, grid).context("unprojecting a hand-eye capture")?;
             let reported = data.pose.base_from_tool0().context("the reported pose")?;
             let spheres = find_spheres(&cloud, target.radius_m, target.centre_height_m, sim::rng::sub_seed(seed, &format!("spheres-{name}-{k}")));
             views.push((reported, spheres));
