@@ -122,14 +122,12 @@ pub enum ForestError {
         /// What is wrong.
         message: String,
     },
-    /// Nothing to learn from.
-    #[error("training needs at least one row and one tree, got {rows} rows and {trees} trees")]
-    Empty {
-        /// Rows given.
-        rows: usize,
-        /// Trees asked for.
-        trees: usize,
-    },
+    /// No rows to learn from.
+    #[error("training needs at least one row, got none")]
+    NoRows,
+    /// A forest of no trees asked for.
+    #[error("a forest needs at least one tree, got n_trees = 0")]
+    NoTrees,
 }
 
 /// Checks that `x` holds `rows × n_features` finite values.
@@ -377,16 +375,25 @@ struct Split {
     score: f64,
 }
 
-impl RandomForest {
-    /// Trains a forest on `x` (`rows × n_features`, row-major, finite) and labels
-    /// `y` in `0..n_classes`.
-    pub fn fit(x: &[f32], n_features: usize, y: &[u8], n_classes: usize, params: &ForestParams) -> Result<Self, ForestError> {
+/// Training rows checked and binned once, for several forests (a hyper-parameter search
+/// fits many on the same rows; binning sorts every feature column).
+pub struct TrainingRows<'y> {
+    binned: Binned,
+    y: &'y [u8],
+    n_features: usize,
+    n_classes: usize,
+}
+
+impl<'y> TrainingRows<'y> {
+    /// The rows `x` (`rows × n_features`, row-major, finite) with labels `y` in
+    /// `0..n_classes`.
+    pub fn new(x: &[f32], n_features: usize, y: &'y [u8], n_classes: usize) -> Result<Self, ForestError> {
         let n = check_features(x, n_features)?;
         if n != y.len() {
             return Err(ForestError::Shape { values: x.len(), rows: y.len(), features: n_features });
         }
-        if n == 0 || params.n_trees == 0 {
-            return Err(ForestError::Empty { rows: n, trees: params.n_trees });
+        if n == 0 {
+            return Err(ForestError::NoRows);
         }
         if n_features > MAX_FEATURES {
             return Err(ForestError::TooManyFeatures { features: n_features });
@@ -397,16 +404,32 @@ impl RandomForest {
         if let Some(row) = y.iter().position(|&l| usize::from(l) >= n_classes) {
             return Err(ForestError::Label { row, label: y[row], n_classes });
         }
-        let binned = Binned::new(x, n, n_features);
+        Ok(Self { binned: Binned::new(x, n, n_features), y, n_features, n_classes })
+    }
+
+    /// A forest trained on these rows with `params`.
+    pub fn fit(&self, params: &ForestParams) -> Result<RandomForest, ForestError> {
+        if params.n_trees == 0 {
+            return Err(ForestError::NoTrees);
+        }
         let trees = (0..params.n_trees)
             .into_par_iter()
             .map(|t| {
                 let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
                 rng.set_stream(t as u64);
-                grow_tree(&binned, y, n_classes, params, &mut rng)
+                grow_tree(&self.binned, self.y, self.n_classes, params, &mut rng)
             })
             .collect();
-        Self::try_from(ForestData { n_features, n_classes, params: *params, trees }).map_err(|message| ForestError::Corrupt { message })
+        let data = ForestData { n_features: self.n_features, n_classes: self.n_classes, params: *params, trees };
+        RandomForest::try_from(data).map_err(|message| ForestError::Corrupt { message })
+    }
+}
+
+impl RandomForest {
+    /// Trains a forest on `x` (`rows × n_features`, row-major, finite) and labels
+    /// `y` in `0..n_classes` ([`TrainingRows`] to fit several on the same rows).
+    pub fn fit(x: &[f32], n_features: usize, y: &[u8], n_classes: usize, params: &ForestParams) -> Result<Self, ForestError> {
+        TrainingRows::new(x, n_features, y, n_classes)?.fit(params)
     }
 
     /// Class probabilities of every row of `x`: `rows × n_classes`, row-major.
@@ -667,6 +690,8 @@ mod tests {
         assert!(matches!(RandomForest::fit(&[1.0, f32::NAN], 2, &[0], 2, &ForestParams::default()), Err(ForestError::NotFinite { row: 0, feature: 1, .. })));
         assert!(matches!(RandomForest::fit(&[1.0, 2.0], 2, &[3], 2, &ForestParams::default()), Err(ForestError::Label { .. })));
         assert!(matches!(RandomForest::fit(&[1.0, 2.0, 3.0], 2, &[0], 2, &ForestParams::default()), Err(ForestError::Shape { .. })));
+        assert_eq!(RandomForest::fit(&[], 2, &[], 2, &ForestParams::default()), Err(ForestError::NoRows));
+        assert_eq!(RandomForest::fit(&[1.0, 2.0], 2, &[0], 2, &ForestParams { n_trees: 0, ..ForestParams::default() }), Err(ForestError::NoTrees));
         let rows = MAX_ROWS;
         assert_eq!(RandomForest::fit(&vec![0.0; rows], 1, &vec![0; rows], 2, &ForestParams::default()), Err(ForestError::TooManyRows { rows }));
     }

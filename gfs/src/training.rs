@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::classifiers::{ClassifierError, ClassifierSpec, KnnParams, SvmParams};
 use crate::features::{FeatureImage, feature_names};
-use crate::forest::{ForestError, ForestParams, MaxFeatures, RandomForest};
+use crate::forest::{ForestError, ForestParams, MaxFeatures, RandomForest, TrainingRows};
 use crate::image::Image;
 use crate::metrics::{ConfusionMatrix, Report};
 use crate::model_file::{MODEL_FORMAT, MODEL_VERSION, SurfaceModel};
@@ -375,11 +375,11 @@ pub fn search_forest(rows: &PreparedRows, options: &TrainingOptions) -> Result<(
     let mut search = Vec::new();
     let mut best = ForestParams { seed: options.seed, ..ForestParams::default() };
     if let Some(((fit_x, fit_y), (val_x, val_y))) = &rows.search {
-        let k = rows.selected.len();
+        let fit_rows = TrainingRows::new(fit_x, rows.selected.len(), fit_y, 2)?;
         let mut best_score = f64::NEG_INFINITY;
         for _ in 0..options.search_iterations {
             let params = draw_params(&mut rng, options.seed);
-            let forest = RandomForest::fit(fit_x, k, fit_y, 2, &params)?;
+            let forest = fit_rows.fit(&params)?;
             let score = ConfusionMatrix::new(2, val_y, &forest.predict(val_x)?).balanced_accuracy();
             if score > best_score {
                 best_score = score;
