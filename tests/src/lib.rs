@@ -53,9 +53,14 @@ pub fn panel(x: f64, y: f64) -> (&'static str, toml::Value) {
 
 /// Runs `scenario` into a fresh temporary directory (outputs off) and returns its report.
 pub fn run(scenario: &Scenario) -> Report {
+    run_recorded(scenario, None)
+}
+
+/// [`run`], logging a Rerun recording into `rerun` if given.
+pub fn run_recorded(scenario: &Scenario, rerun: Option<&Path>) -> Report {
     let dir = tempfile::tempdir().expect("a temporary directory");
     let mut scenario = scenario.clone();
     scenario.outputs.maps = false;
     scenario.outputs.clouds = false;
-    scenarios::runner::run_to_dir(&scenario, dir.path(), false, None).unwrap_or_else(|e| panic!("{e:#}"))
+    scenarios::runner::run_to_dir(&scenario, dir.path(), false, rerun).unwrap_or_else(|e| panic!("{e:#}"))
 }

@@ -5,7 +5,7 @@
 use gfs::steps::ProductionStep;
 use gfs::workflow::{Instruction, StopReason};
 use scenarios::report::Report;
-use spraycell_tests::{ci_size, load, panel, run};
+use spraycell_tests::{ci_size, load, panel, run, run_recorded};
 
 fn quickstart_with(faults: &[(&'static str, toml::Value)]) -> Report {
     let mut edits = ci_size();
@@ -79,9 +79,27 @@ fn over_rolled_patches_are_found_and_compacted_again_where_they_are() {
     edits.push(("defects.patch_size_m", toml::Value::Float(0.12)));
     edits.push(("defects.probability", toml::Value::Float(0.3)));
     edits.push(("defects.severity", floats(&[1.0, 1.0])));
-    let report = run(&load("quickstart", &edits));
+    let rrd = tempfile::Builder::new().suffix(".rrd").tempfile().expect("a temporary file");
+    let report = run_recorded(&load("quickstart", &edits), Some(rrd.path()));
     let planted = &report.deliberate_defects;
     assert!(!planted.is_empty() && planted.len() < 9, "this seed spoils some patches, not all: {planted:#?}");
+    // The recording shows the run: the spoiled patches outlined, beside the panel, the
+    // robot, the tool paths, the cameras' images and the checks' maps.
+    let entities = recorded_entities(rrd.path());
+    for expected in [
+        "world/deliberate_defects/II",
+        "world/material",
+        "world/robot",
+        "world/tool_path/I",
+        "world/tool_path/II",
+        "world/thickness/I",
+        "world/quality/II",
+        "metrics/material_sprayed_kg",
+    ] {
+        assert!(entities.contains(expected), "the recording has no {expected}: {entities:#?}");
+    }
+    assert!(entities.iter().any(|e| e.starts_with("world/cameras/") && e.ends_with("/depth")), "no depth image: {entities:#?}");
+    assert!(entities.iter().any(|e| e.starts_with("images/") && e.ends_with("/intensity")), "no intensity image: {entities:#?}");
     assert!(planted.iter().all(|d| d.step == "II" && d.defect == "OverRolled"), "{planted:#?}");
     // The first check of step II asks for compaction again, over regions on the patches.
     let check = report
@@ -108,4 +126,18 @@ fn over_rolled_patches_are_found_and_compacted_again_where_they_are() {
     // Compacted again, the panel passes step II.
     let last = report.decisions.last().expect("decisions");
     assert!(last.reason.starts_with("step II passed its checks"), "{:#?}", report.decisions);
+}
+
+/// The entity paths a Rerun recording file logs to, read back with Rerun's own decoder.
+fn recorded_entities(path: &std::path::Path) -> std::collections::BTreeSet<String> {
+    let file = std::io::BufReader::new(std::fs::File::open(path).expect("the recording"));
+    let messages = re_log_encoding::Decoder::<re_log_types::LogMsg>::decode_eager(file).expect("an .rrd file");
+    let mut entities = std::collections::BTreeSet::new();
+    for message in messages {
+        if let re_log_types::LogMsg::ArrowMsg(_, arrow) = message.expect("a readable message") {
+            let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).expect("a chunk");
+            entities.insert(chunk.entity_path().to_string().trim_start_matches('/').to_owned());
+        }
+    }
+    entities
 }
