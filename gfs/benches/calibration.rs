@@ -3,7 +3,7 @@
 //! and the unprojection of one 640 x 480 depth image.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use gfs::camera::{BrownConrady, Intrinsics};
+use gfs::camera::Intrinsics;
 use gfs::cloud::OrganizedCloud;
 use gfs::image::Image;
 use gfs::sphere::fit_sphere;
@@ -37,15 +37,10 @@ fn calibration(c: &mut Criterion) {
     group.sample_size(20);
     let blob = sphere_blob();
     group.bench_function("fit_sphere_6200_points", |b| b.iter(|| fit_sphere(&blob, 0.04, 1.5e-3, 2000, 11).expect("fit")));
-    let k = Intrinsics {
-        width: 640,
-        height: 480,
-        fx: 466.0,
-        fy: 466.0,
-        cx: 319.5,
-        cy: 239.5,
-        distortion: BrownConrady { k1: -0.08, k2: 0.02, p1: 0.0007, p2: -0.0004, k3: -0.01 },
-    };
+    // A camera's meta.json as the driver writes it (Helios2-like lens).
+    let meta = r#"{"width": 640, "height": 480, "fx": 466.0, "fy": 466.0, "cx": 319.5, "cy": 239.5,
+        "distortion": [-0.08, 0.02, 0.0007, -0.0004, -0.01]}"#;
+    let k = Intrinsics::from_json_str(meta).expect("valid intrinsics");
     let depth = Image::filled(640, 480, 0.45f32);
     group.bench_function("unproject_640x480", |b| b.iter(|| OrganizedCloud::from_depth(&depth, &k).expect("sizes agree")));
     group.finish();
