@@ -78,7 +78,7 @@ fn stage_and_replace(dir: &Path, names: &[&str], write: impl FnOnce(&Path) -> Re
     let previous = staging.path().join(".previous");
     std::fs::create_dir(&previous).map_err(write_error(&previous))?;
     // The earlier set's files go aside first, then the new ones in; an error undoes the
-    // moves made so far in reverse.
+    // moves made so far.
     let (mut set_aside, mut moved_in) = (Vec::new(), Vec::new());
     let mut moves = || -> Result<(), IoError> {
         for name in names {
