@@ -157,4 +157,27 @@ mod tests {
         let plane_only: Vec<Point3<f64>> = points[3000..].to_vec();
         assert!(matches!(fit_sphere(&plane_only, radius, 1.5e-3, 500, 9), Err(SphereError::NotFound { .. })));
     }
+
+    #[test]
+    fn the_fit_does_not_depend_on_the_thread_count() {
+        // Hypotheses are scored in parallel; the best must be the same one however the
+        // work is split (coarse noise, so that several hypotheses tie on the score).
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let noise = Normal::new(0.0, 1.0e-3).expect("normal");
+        let centre = Point3::new(-0.01, 0.03, 0.5);
+        let points: Vec<Point3<f64>> = (0..2000)
+            .map(|_| {
+                let d = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), -rng.random_range(0.2..1.0)).normalize();
+                centre + d * (0.04 + noise.sample(&mut rng))
+            })
+            .collect();
+        let fit_with = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+            pool.install(|| fit_sphere(&points, 0.04, 1.5e-3, 200, 17)).expect("fit")
+        };
+        let one = fit_with(1);
+        assert_eq!(one, fit_with(2));
+        assert_eq!(one, fit_with(3));
+        assert!((one.centre - centre).norm() < 0.5e-3, "{one:?}");
+    }
 }
