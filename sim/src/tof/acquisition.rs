@@ -4,7 +4,8 @@
 //! The static scene is rendered once per acquisition: every pixel's sub-rays are cast, their
 //! direct returns and the interpolated indirect (multipath) light are summed as complex
 //! phasors per modulation frequency, and the systematic errors rotate that phasor. Each frame
-//! then only draws phasor noise (one random stream per frame and row), demodulates, unwraps,
+//! then only draws phasor noise (one random stream per frame and row), demodulates and
+//! unwraps ([`demodulation`](super::demodulation), eight pixels at a time),
 //! converts the radial range to depth along the optical axis with the *reported* lens,
 //! quantises, and applies the driver's confidence threshold and flying-pixel filter.
 //!
@@ -16,9 +17,11 @@
 
 use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
+use wide::f32x8;
 use serde::{Deserialize, Serialize};
 
 use super::camera::{Camera, SPEED_OF_LIGHT_M_PER_S};
+use super::demodulation::{Demodulator, LANES, phase_of};
 use super::multipath::{IndirectField, SurfaceSample};
 use super::noise::{phasor_sigma_e, stream_rng, Ziggurat};
 use super::raster::SampledRays;
@@ -382,7 +385,7 @@ impl Camera {
                     if mag == 0.0 {
                         continue;
                     }
-                    let theta = f64::from(phase_rad(ph[1] as f32, ph[0] as f32));
+                    let theta = f64::from(phase_of(ph[1] as f32, ph[0] as f32));
                     let theta = theta + 2.0 * kf * offset_m + sys.wiggling_rad(theta);
                     let (s, c) = (theta as f32).sin_cos();
                     *ph = [mag * f64::from(c), mag * f64::from(s)];
@@ -412,10 +415,8 @@ impl Camera {
         let freqs = cfg.mode.modulation_hz();
         let per_count = (1.0 / cfg.radiometry.electrons_per_count) as f32;
         let driver = &cfg.driver;
-        let unwrap = Unwrapper::new(freqs);
+        let demodulator = Demodulator::new(freqs);
         let n_freq = freqs.len();
-        let inv_freqs = 1.0 / n_freq as f32;
-        let m_per_rad = unwrap.half_wavelength_m[0] / std::f32::consts::TAU;
         let counts_per_m = (1.0 / driver.depth_scale_m_per_count) as f32;
         let offset_counts = (driver.depth_offset_m / driver.depth_scale_m_per_count) as f32;
         let threshold = if driver.confidence_threshold_enable { driver.confidence_threshold } else { 0 };
@@ -432,35 +433,40 @@ impl Camera {
                 let zig = Ziggurat::get();
                 let statics = &statics[row * w..(row + 1) * w];
                 let z_over_r = &self.z_over_r[row * w..(row + 1) * w];
-                for col in 0..w {
-                    let s = &statics[col];
-                    // Noisy demodulated phasor per frequency: phase and amplitude.
-                    let mut phase = [0.0f32; 2];
-                    let mut amp = 0.0f32;
-                    for (z, phase) in s.phasor[..n_freq].iter().zip(&mut phase) {
-                        let [nr, ni] = zig.pair(&mut rng);
-                        let zr = z[0] + s.sigma * nr;
-                        let zi = z[1] + s.sigma * ni;
-                        *phase = phase_rad(zi, zr);
-                        amp += (zr * zr + zi * zi).sqrt();
-                    }
-                    let amp = amp * inv_freqs;
-                    let range_m = if n_freq == 1 { phase[0] * m_per_rad } else { unwrap.range_m(&phase) };
-                    // Casts saturate: negative counts become 0 (invalid), large ones 65535.
-                    let z_counts = range_m * z_over_r[col] * counts_per_m - offset_counts;
-                    let mut count = if z_counts >= 0.5 { (z_counts + 0.5) as u16 } else { 0 };
-                    let (inten, mut conf) = if s.saturated {
-                        (u16::MAX, 0u16)
-                    } else {
-                        ((amp * per_count + 0.5) as u16, (amp * s.confidence_per_e + 0.5) as u16)
+                // The row's phasor noise, pixel by pixel and frequency by frequency.
+                let noise: Vec<[f32; 2]> = (0..w * n_freq).map(|_| zig.pair(&mut rng)).collect();
+                for start in (0..w).step_by(LANES) {
+                    let lanes = LANES.min(w - start);
+                    // Noisy demodulated phasors per frequency; lanes past the row's end stay 0.
+                    let noisy = |f: usize, part: usize| {
+                        f32x8::new(std::array::from_fn(|l| {
+                            if l >= lanes || f >= n_freq {
+                                return 0.0;
+                            }
+                            let s = &statics[start + l];
+                            s.phasor[f][part] + s.sigma * noise[(start + l) * n_freq + f][part]
+                        }))
                     };
-                    if conf < threshold {
-                        count = 0;
-                        conf = 0;
+                    let (re, im) = ([noisy(0, 0), noisy(1, 0)], [noisy(0, 1), noisy(1, 1)]);
+                    let (range, amp) = demodulator.range_and_amplitude(&re, &im);
+                    for l in 0..lanes {
+                        let (col, s, range_m, amp) = (start + l, &statics[start + l], range[l], amp[l]);
+                        // Casts saturate: negative counts become 0 (invalid), large ones 65535.
+                        let z_counts = range_m * z_over_r[col] * counts_per_m - offset_counts;
+                        let mut count = if z_counts >= 0.5 { (z_counts + 0.5) as u16 } else { 0 };
+                        let (inten, mut conf) = if s.saturated {
+                            (u16::MAX, 0u16)
+                        } else {
+                            ((amp * per_count + 0.5) as u16, (amp * s.confidence_per_e + 0.5) as u16)
+                        };
+                        if conf < threshold {
+                            count = 0;
+                            conf = 0;
+                        }
+                        d_row[col] = count;
+                        i_row[col] = inten;
+                        c_row[col] = conf;
                     }
-                    d_row[col] = count;
-                    i_row[col] = inten;
-                    c_row[col] = conf;
                 }
             });
         if driver.flying_pixels_removal_enable {
@@ -473,37 +479,6 @@ impl Camera {
             confidence,
         }
     }
-}
-
-/// Phase of `x + i y` in `[0, 2π)`, radians: `atan2` by octant reduction and the polynomial
-/// of Abramowitz & Stegun 4.4.49 (`|error| ≤ 2e-8` rad for the polynomial; f32 rounding
-/// dominates, about 2e-7 rad, i.e. 5 µm of range at 120 MHz). Much faster than libm's
-/// `atan2f`, which matters for 300 000 pixels per frame.
-fn phase_rad(y: f32, x: f32) -> f32 {
-    use std::f32::consts::{FRAC_PI_2, PI, TAU};
-    let (ax, ay) = (x.abs(), y.abs());
-    let (num, den, swap) = if ay > ax { (ax, ay, true) } else { (ay, ax, false) };
-    if den == 0.0 {
-        return 0.0;
-    }
-    let t = num / den;
-    let t2 = t * t;
-    let poly = 1.0
-        + t2 * (-0.333_331_45
-            + t2 * (0.199_935_5
-                + t2 * (-0.142_089
-                    + t2 * (0.106_562_64 + t2 * (-0.075_289_64 + t2 * (0.042_909_614 + t2 * (-0.016_165_737 + t2 * 0.002_866_225_7)))))));
-    let mut a = t * poly;
-    if swap {
-        a = FRAC_PI_2 - a;
-    }
-    if x < 0.0 {
-        a = PI - a;
-    }
-    if y < 0.0 {
-        a = TAU - a;
-    }
-    if a >= TAU { 0.0 } else { a }
 }
 
 /// The flying-pixel filter: a pixel is invalidated when, for one of the four pairs of
@@ -566,92 +541,9 @@ fn remove_flying_pixels(depth: &[u16], w: usize, h: usize, threshold_counts: f64
     out
 }
 
-/// Phase-to-range conversion with two-frequency unwrapping (the lookup over the wrap counts
-/// of the higher frequency within the common unambiguous range, then an inverse-variance
-/// weighted mean of the two ranges).
-struct Unwrapper {
-    /// Half wavelength `c / (2 f)` per frequency, metres.
-    half_wavelength_m: Vec<f32>,
-    /// Unambiguous range of the pair, metres.
-    unambiguous_m: f32,
-    /// Wrap counts of the first frequency within the unambiguous range.
-    wraps: u32,
-}
-
-impl Unwrapper {
-    fn new(freqs: &[f64]) -> Self {
-        let half_wavelength_m: Vec<f32> = freqs.iter().map(|f| (SPEED_OF_LIGHT_M_PER_S / (2.0 * f)) as f32).collect();
-        let common = freqs.iter().map(|f| f.round() as u64).fold(0, |a, b| {
-            let (mut a, mut b) = (a, b);
-            while b != 0 {
-                (a, b) = (b, a % b);
-            }
-            a
-        });
-        Self {
-            unambiguous_m: (SPEED_OF_LIGHT_M_PER_S / (2.0 * common as f64)) as f32,
-            wraps: (freqs[0].round() as u64 / common.max(1)) as u32,
-            half_wavelength_m,
-        }
-    }
-
-    fn range_m(&self, phase: &[f32; 2]) -> f32 {
-        let base = |f: usize| phase[f] / std::f32::consts::TAU * self.half_wavelength_m[f];
-        if self.half_wavelength_m.len() == 1 {
-            return base(0);
-        }
-        let (l1, l2) = (self.half_wavelength_m[0], self.half_wavelength_m[1]);
-        let (b1, b2) = (base(0), base(1));
-        let mut best = (f32::INFINITY, 0.0f32, 0.0f32);
-        for n1 in 0..self.wraps {
-            let r1 = b1 + n1 as f32 * l1;
-            let n2 = ((r1 - b2) / l2).round();
-            let r2 = b2 + n2 * l2;
-            let err = (r1 - r2).abs();
-            if err < best.0 {
-                best = (err, r1, r2);
-            }
-        }
-        // Range variance is proportional to the half wavelength squared.
-        let (w1, w2) = (1.0 / (l1 * l1), 1.0 / (l2 * l2));
-        ((w1 * best.1 + w2 * best.2) / (w1 + w2)).rem_euclid(self.unambiguous_m)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn two_frequency_unwrapping_recovers_ranges_beyond_the_first_wrap() {
-        for (freqs, max) in [([120e6, 90e6], 4.99), ([90e6, 72e6], 8.3)] {
-            let u = Unwrapper::new(&freqs);
-            for k in 1..60 {
-                let r = max * k as f64 / 60.0;
-                let phase = [0, 1].map(|f| {
-                    (4.0 * std::f64::consts::PI * freqs[f] * r / SPEED_OF_LIGHT_M_PER_S).rem_euclid(std::f64::consts::TAU) as f32
-                });
-                let got = u.range_m(&phase);
-                assert!((f64::from(got) - r).abs() < 1e-4, "{freqs:?} {r} -> {got}");
-            }
-        }
-    }
-
-    #[test]
-    fn fast_phase_matches_atan2() {
-        let mut worst = 0.0f32;
-        for i in 0..20_000 {
-            let a = i as f32 * 0.000_314_159_27 * 1.000_3;
-            for r in [1e-3f32, 1.0, 7.5e5] {
-                let (x, y) = (r * a.cos(), r * a.sin());
-                let want = y.atan2(x).rem_euclid(std::f32::consts::TAU);
-                let d = (phase_rad(y, x) - want).abs();
-                worst = worst.max(d.min(std::f32::consts::TAU - d));
-            }
-        }
-        assert!(worst < 1e-6, "{worst}");
-        assert_eq!(phase_rad(0.0, 0.0), 0.0);
-    }
 
     #[test]
     fn flying_pixel_filter_removes_in_between_pixels_only() {

@@ -22,6 +22,7 @@
 pub mod acquisition;
 pub mod calibration_scenes;
 pub mod camera;
+mod demodulation;
 mod error;
 pub mod multipath;
 pub mod noise;
