@@ -5,7 +5,7 @@
 //! direct returns and the interpolated indirect (multipath) light are summed as complex
 //! phasors per modulation frequency, and the systematic errors rotate that phasor. Each frame
 //! then only draws phasor noise (one random stream per frame and row), demodulates and
-//! unwraps ([`demodulation`](super::demodulation), eight pixels at a time),
+//! unwraps (the private `demodulation` module, eight pixels at a time),
 //! converts the radial range to depth along the optical axis with the *reported* lens,
 //! quantises, and applies the driver's confidence threshold and flying-pixel filter.
 //!
