@@ -493,7 +493,9 @@ fn remove_flying_pixels(depth: &[u16], w: usize, h: usize, threshold_counts: f64
     let t = threshold_counts.floor().min(f64::from(u16::MAX)) as i32;
     let mut out = depth.to_vec();
     out.par_chunks_mut(w).enumerate().for_each(|(row, out_row)| {
-        let far = |c: i32, n: u16| n != 0 && (c - i32::from(n)).abs() > t;
+        // Without branches (`&`, `|` on booleans), so that the interior loop vectorises; a
+        // pixel of count 0 stays 0 whatever the test says.
+        let far = |c: i32, n: u16| (n != 0) & ((c - i32::from(n)).abs() > t);
         if row == 0 || row + 1 >= h || w < 3 {
             // Border rows: only the pairs that lie inside the image.
             let at = |r: isize, k: isize| -> u16 {
@@ -525,17 +527,12 @@ fn remove_flying_pixels(depth: &[u16], w: usize, h: usize, threshold_counts: f64
         }
         for col in 1..w - 1 {
             let c = i32::from(mid[col]);
-            if c == 0 {
-                continue;
-            }
-            let pair = |a: u16, b: u16| far(c, a) && far(c, b);
-            if pair(mid[col - 1], mid[col + 1])
-                || pair(up[col], down[col])
-                || pair(up[col - 1], down[col + 1])
-                || pair(up[col + 1], down[col - 1])
-            {
-                out_row[col] = 0;
-            }
+            let pair = |a: u16, b: u16| far(c, a) & far(c, b);
+            let flying = pair(mid[col - 1], mid[col + 1])
+                | pair(up[col], down[col])
+                | pair(up[col - 1], down[col + 1])
+                | pair(up[col + 1], down[col - 1]);
+            out_row[col] = if flying { 0 } else { mid[col] };
         }
     });
     out
