@@ -162,26 +162,34 @@ pub fn acquire(
     }
     let (width, height) = expected;
     let min_valid_frames = ((config.min_valid_fraction * frames.len() as f64).ceil() as usize).max(1);
+    let n_frames = frames.len();
     let rows: Vec<(Vec<[f32; 4]>, Vec<u16>, usize)> = (0..height)
         .into_par_iter()
         .map(|y| {
             let mut out = Vec::with_capacity(width);
             let mut counts = Vec::with_capacity(width);
             let mut outliers = 0;
-            let mut samples: Vec<(f32, f32, f32)> = Vec::with_capacity(frames.len());
-            let mut keys: Vec<i32> = Vec::with_capacity(frames.len());
-            let mut sorted: Vec<f32> = Vec::with_capacity(frames.len());
-            for x in 0..width {
-                let i = y * width + x;
-                samples.clear();
-                for f in frames {
-                    let count = f.depth_c16.data[i];
-                    let confidence = f.confidence.data[i];
+            // The row's valid samples `(z, intensity, confidence)`, pixel by pixel, each
+            // pixel's in frame order: gathered frame by frame along the row, where the
+            // channels are contiguous.
+            let mut row_samples = vec![(0f32, 0f32, 0f32); width * n_frames];
+            let mut valid = vec![0usize; width];
+            let span = y * width..(y + 1) * width;
+            for f in frames {
+                let (scale, offset) = (f.depth_scale_m_per_count, f.depth_offset_m);
+                let channels = f.depth_c16.data[span.clone()].iter().zip(&f.confidence.data[span.clone()]).zip(&f.intensity.data[span.clone()]);
+                for (x, ((&count, &confidence), &intensity)) in channels.enumerate() {
                     if count != 0 && confidence >= config.min_confidence {
-                        let z = (f64::from(count) * f.depth_scale_m_per_count + f.depth_offset_m) as f32;
-                        samples.push((z, f32::from(f.intensity.data[i]), f32::from(confidence)));
+                        let z = (f64::from(count) * scale + offset) as f32;
+                        row_samples[x * n_frames + valid[x]] = (z, f32::from(intensity), f32::from(confidence));
+                        valid[x] += 1;
                     }
                 }
+            }
+            let mut keys: Vec<i32> = Vec::with_capacity(n_frames);
+            let mut sorted: Vec<f32> = Vec::with_capacity(n_frames);
+            for x in 0..width {
+                let samples = &row_samples[x * n_frames..x * n_frames + valid[x]];
                 if samples.len() < min_valid_frames {
                     out.push([f32::NAN; 4]);
                     counts.push(0);
@@ -195,7 +203,7 @@ pub fn acquire(
                 let (median, mad) = median_and_mad(&sorted);
                 let limit = config.outlier_k as f32 * (1.4826 * mad).max(config.outlier_floor_m as f32);
                 let (mut n, mut sum_z, mut sum_i, mut sum_c) = (0usize, 0f64, 0f64, 0f64);
-                for s in &samples {
+                for s in samples {
                     if (s.0 - median).abs() <= limit {
                         n += 1;
                         sum_z += f64::from(s.0);
