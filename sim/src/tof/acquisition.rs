@@ -17,8 +17,8 @@
 
 use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
-use wide::f32x8;
 use serde::{Deserialize, Serialize};
+use wide::f32x8;
 
 use super::camera::{Camera, SPEED_OF_LIGHT_M_PER_S};
 use super::demodulation::{Demodulator, LANES, phase_of};
