@@ -165,72 +165,75 @@ pub fn acquire(
     let n_frames = frames.len();
     let rows: Vec<(Vec<[f32; 4]>, Vec<u16>, usize)> = (0..height)
         .into_par_iter()
-        .map(|y| {
-            let mut out = Vec::with_capacity(width);
-            let mut counts = Vec::with_capacity(width);
-            let mut outliers = 0;
-            // The row's valid samples `(z, intensity, confidence)`, pixel by pixel, each
-            // pixel's in frame order: gathered frame by frame along the row, where the
-            // channels are contiguous.
-            let mut row_samples = vec![(0f32, 0f32, 0f32); width * n_frames];
-            let mut valid = vec![0usize; width];
-            let span = y * width..(y + 1) * width;
-            for f in frames {
-                let (scale, offset) = (f.depth_scale_m_per_count, f.depth_offset_m);
-                let channels = f.depth_c16.data[span.clone()].iter().zip(&f.confidence.data[span.clone()]).zip(&f.intensity.data[span.clone()]);
-                for (x, ((&count, &confidence), &intensity)) in channels.enumerate() {
-                    if count != 0 && confidence >= config.min_confidence {
-                        let z = (f64::from(count) * scale + offset) as f32;
-                        row_samples[x * n_frames + valid[x]] = (z, f32::from(intensity), f32::from(confidence));
-                        valid[x] += 1;
+        // The row's valid samples `(z, intensity, confidence)`, pixel by pixel, each pixel's
+        // in frame order, and their counts: buffers reused from row to row (a pixel's entries
+        // past its count are never read).
+        .map_init(
+            || (vec![(0f32, 0f32, 0f32); width * n_frames], vec![0usize; width]),
+            |(row_samples, valid), y| {
+                let mut out = Vec::with_capacity(width);
+                let mut counts = Vec::with_capacity(width);
+                let mut outliers = 0;
+                valid.fill(0);
+                // Gathered frame by frame along the row, where the channels are contiguous.
+                let span = y * width..(y + 1) * width;
+                for f in frames {
+                    let (scale, offset) = (f.depth_scale_m_per_count, f.depth_offset_m);
+                    let channels = f.depth_c16.data[span.clone()].iter().zip(&f.confidence.data[span.clone()]).zip(&f.intensity.data[span.clone()]);
+                    for (x, ((&count, &confidence), &intensity)) in channels.enumerate() {
+                        if count != 0 && confidence >= config.min_confidence {
+                            let z = (f64::from(count) * scale + offset) as f32;
+                            row_samples[x * n_frames + valid[x]] = (z, f32::from(intensity), f32::from(confidence));
+                            valid[x] += 1;
+                        }
                     }
                 }
-            }
-            let mut keys: Vec<i32> = Vec::with_capacity(n_frames);
-            let mut sorted: Vec<f32> = Vec::with_capacity(n_frames);
-            for x in 0..width {
-                let samples = &row_samples[x * n_frames..x * n_frames + valid[x]];
-                if samples.len() < min_valid_frames {
-                    out.push([f32::NAN; 4]);
-                    counts.push(0);
-                    continue;
-                }
-                keys.clear();
-                keys.extend(samples.iter().map(|s| order_key(s.0)));
-                keys.sort_unstable();
-                sorted.clear();
-                sorted.extend(keys.iter().map(|&k| from_order_key(k)));
-                let (median, mad) = median_and_mad(&sorted);
-                let limit = config.outlier_k as f32 * (1.4826 * mad).max(config.outlier_floor_m as f32);
-                let (mut n, mut sum_z, mut sum_i, mut sum_c) = (0usize, 0f64, 0f64, 0f64);
-                for s in samples {
-                    if (s.0 - median).abs() <= limit {
-                        n += 1;
-                        sum_z += f64::from(s.0);
-                        sum_i += f64::from(s.1);
-                        sum_c += f64::from(s.2);
+                let mut keys: Vec<i32> = Vec::with_capacity(n_frames);
+                let mut sorted: Vec<f32> = Vec::with_capacity(n_frames);
+                for x in 0..width {
+                    let samples = &row_samples[x * n_frames..x * n_frames + valid[x]];
+                    if samples.len() < min_valid_frames {
+                        out.push([f32::NAN; 4]);
+                        counts.push(0);
+                        continue;
                     }
+                    keys.clear();
+                    keys.extend(samples.iter().map(|s| order_key(s.0)));
+                    keys.sort_unstable();
+                    sorted.clear();
+                    sorted.extend(keys.iter().map(|&k| from_order_key(k)));
+                    let (median, mad) = median_and_mad(&sorted);
+                    let limit = config.outlier_k as f32 * (1.4826 * mad).max(config.outlier_floor_m as f32);
+                    let (mut n, mut sum_z, mut sum_i, mut sum_c) = (0usize, 0f64, 0f64, 0f64);
+                    for s in samples {
+                        if (s.0 - median).abs() <= limit {
+                            n += 1;
+                            sum_z += f64::from(s.0);
+                            sum_i += f64::from(s.1);
+                            sum_c += f64::from(s.2);
+                        }
+                    }
+                    outliers += samples.len() - n;
+                    let mean = sum_z / n as f64;
+                    let var = if n > 1 {
+                        samples
+                            .iter()
+                            .filter(|s| (s.0 - median).abs() <= limit)
+                            .map(|s| (f64::from(s.0) - mean).powi(2))
+                            .sum::<f64>()
+                            / (n - 1) as f64
+                    } else {
+                        0.0
+                    };
+                    // Quantisation: one count (0.25 mm) has a standard deviation of count/sqrt(12).
+                    let quantum = frames[0].depth_scale_m_per_count / 12f64.sqrt();
+                    let sigma = (var.max(quantum * quantum) / n as f64).sqrt();
+                    out.push([mean as f32, sigma as f32, (sum_i / n as f64) as f32, (sum_c / n as f64) as f32]);
+                    counts.push(n as u16);
                 }
-                outliers += samples.len() - n;
-                let mean = sum_z / n as f64;
-                let var = if n > 1 {
-                    samples
-                        .iter()
-                        .filter(|s| (s.0 - median).abs() <= limit)
-                        .map(|s| (f64::from(s.0) - mean).powi(2))
-                        .sum::<f64>()
-                        / (n - 1) as f64
-                } else {
-                    0.0
-                };
-                // Quantisation: one count (0.25 mm) has a standard deviation of count/sqrt(12).
-                let quantum = frames[0].depth_scale_m_per_count / 12f64.sqrt();
-                let sigma = (var.max(quantum * quantum) / n as f64).sqrt();
-                out.push([mean as f32, sigma as f32, (sum_i / n as f64) as f32, (sum_c / n as f64) as f32]);
-                counts.push(n as u16);
-            }
-            (out, counts, outliers)
-        })
+                (out, counts, outliers)
+            },
+        )
         .collect();
     let mut depth = Vec::with_capacity(width * height);
     let mut sigma = Vec::with_capacity(width * height);
