@@ -8,4 +8,5 @@ mod local;
 mod resume;
 mod runner;
 mod shard;
+mod shipped;
 mod worker;
