@@ -1,10 +1,11 @@
 //! Classifier transfer (the analogue of the study's Table 5), steps I and II: classifiers
 //! trained on manual flat samples score best on their own held-out pixels, lose accuracy on
 //! the robot-sprayed panels, and land near the study's accuracies. The study's full ordering,
-//! manual above robotic flat above robotic irregular, is asserted for II; for I the simulator
-//! does not reproduce robotic flat above robotic irregular (0.671 flat vs 0.746 irregular in
-//! the shipped scenario: the robotic panels are 1-2 % undesired, mostly specks and isolated
-//! lumps; README, Limitations), so only manual above both is.
+//! manual above robotic flat above robotic irregular, is asserted for II (it holds on each of
+//! the 6 seeds of `sweeps/transfer_seeds.toml`); for I the simulator puts the two robotic
+//! panels level (77.5 vs 76.9 % over those seeds, −7.4 to +11.1 points apart per seed: a
+//! robotic panel is 1.5–5.4 % undesired, a few dozen lumps; README, Limitations), so only
+//! manual above both is.
 
 use spraycell_tests::{ci_size, load, run};
 
