@@ -1,9 +1,9 @@
 //! Classifier transfer (the analogue of the study's Table 5), steps I and II: classifiers
 //! trained on manual flat samples score best on their own held-out pixels, lose accuracy on
 //! the robot-sprayed panels, and land near the study's accuracies. The study's full ordering,
-//! manual above robotic flat above robotic irregular, is asserted for II (it holds on each of
-//! the 6 seeds of `sweeps/transfer_seeds.toml`); for I it holds on the mean over those seeds
-//! but not on every one (a robotic panel is 1.5–5.4 % undesired, a few dozen lumps, so its
+//! manual above robotic flat above robotic irregular, is asserted for II (it holds on 5 of the
+//! 6 seeds of `sweeps/transfer_seeds.toml` and on their mean); for I it holds on the mean
+//! over those seeds but not on every one (a robotic panel is 1.5–5.4 % undesired, a few dozen lumps, so its
 //! accuracy moves by several points from panel to panel; README, Limitations), so on this one
 //! seed manual above both is asserted, and the mechanism of the ordering: the relief is read
 //! as a defect, so less of the irregular panel's sound surface is recognised as sound.
@@ -28,6 +28,9 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
     // Compaction: the study's ordering (this reduced run: 0.963 > 0.880 > 0.831).
     let (manual, flat, irregular) = accuracies("II");
     assert!(manual > flat && flat > irregular, "II: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
+    // The relief read as a defect: classifier I recognises less of the irregular panel's
+    // sound surface (this reduced run: 0.923 flat, 0.849 irregular; 0.89-0.97 against
+    // 0.65-0.85 on each of the sweep's 6 seeds).
     let desired_recall = |set: &str| {
         let c = &report.classification["I"][set].confusion.counts;
         c[0] as f64 / (c[0] + c[1]) as f64
