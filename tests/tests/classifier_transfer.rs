@@ -1,30 +1,45 @@
 //! Classifier transfer (the analogue of the study's Table 5), steps I and II: classifiers
 //! trained on manual flat samples score best on their own held-out pixels, lose accuracy on
 //! the robot-sprayed panels, and land near the study's accuracies. The study's full ordering,
-//! manual above robotic flat above robotic irregular, is asserted for II (it holds on 5 of the
-//! 6 seeds of `sweeps/transfer_seeds.toml` and on their mean); for I it holds on the mean
-//! over those seeds but not on every one (a robotic panel is 1.5–5.4 % undesired, a few dozen lumps, so its
-//! accuracy moves by several points from panel to panel; README, Limitations), so on this one
-//! seed manual above both is asserted, and the mechanism of the ordering: the relief is read
-//! as a defect, so less of the irregular panel's sound surface is recognised as sound.
+//! manual above robotic flat above robotic irregular, is asserted for II on one seed (it holds
+//! on 5 of the 6 seeds of `sweeps/transfer_seeds.toml` and on their mean). For I it holds on
+//! the mean over seeds but not on every one: a robotic panel is 1.5–5.4 % undesired, a few
+//! dozen lumps, so its accuracy moves by several points from panel to panel (RESULTS.md,
+//! "Classifier transfer"). So on one seed manual above both is asserted, with the mechanism of
+//! the ordering (the relief is read as a defect, so less of the irregular panel's sound
+//! surface is recognised as sound), and the ordering itself on the mean over three seeds.
 
+use scenarios::report::Report;
 use spraycell_tests::{ci_size, load, run};
 
-#[test]
-fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_flat_to_irregular() {
-    // The shipped scenario's 20 manual samples and panels; fewer frames, steps I and II.
+/// The shipped scenario's 20 manual samples and panels at `seed`, with fewer frames,
+/// producing only `steps`.
+fn reduced_run(seed: u64, steps: &[&str]) -> Report {
     let mut edits = ci_size();
     edits.retain(|(key, _)| *key != "scan.frames");
     edits.push(("scan.frames", toml::Value::Integer(10)));
-    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into(), "II".into()])));
-    let report = run(&load("classifier_transfer", &edits));
-    let accuracies = |step: &str| {
-        let sets = &report.classification[step];
-        let accuracy = |set: &str| sets.get(set).unwrap_or_else(|| panic!("no {set} score for {step}: {sets:#?}")).accuracy_before;
-        let scores = (accuracy("manual_flat_validation"), accuracy("robotic_flat"), accuracy("robotic_irregular"));
-        eprintln!("classifier {step}: manual {:.3}, robotic flat {:.3}, robotic irregular {:.3}", scores.0, scores.1, scores.2);
-        scores
-    };
+    edits.push(("strategy.steps", toml::Value::Array(steps.iter().map(|&s| s.into()).collect())));
+    edits.push(("scenario.seed", toml::Value::Integer(i64::try_from(seed).expect("a small seed"))));
+    run(&load("classifier_transfer", &edits))
+}
+
+/// The accuracies (before post-processing) of classifier `step` on the manual validation,
+/// the robotic flat and the robotic irregular panel.
+fn accuracies(report: &Report, step: &str) -> (f64, f64, f64) {
+    let sets = &report.classification[step];
+    let accuracy = |set: &str| sets.get(set).unwrap_or_else(|| panic!("no {set} score for {step}: {sets:#?}")).accuracy_before;
+    let scores = (accuracy("manual_flat_validation"), accuracy("robotic_flat"), accuracy("robotic_irregular"));
+    eprintln!(
+        "seed {}, classifier {step}: manual {:.3}, robotic flat {:.3}, robotic irregular {:.3}",
+        report.seed, scores.0, scores.1, scores.2
+    );
+    scores
+}
+
+#[test]
+fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_flat_to_irregular() {
+    let report = reduced_run(21, &["I", "II"]);
+    let accuracies = |step: &str| accuracies(&report, step);
     // Compaction: the study's ordering (this reduced run: 0.963 > 0.880 > 0.831).
     let (manual, flat, irregular) = accuracies("II");
     assert!(manual > flat && flat > irregular, "II: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
@@ -47,4 +62,19 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
     // reduced run: 0.857 and 0.690; robotic flat 0.678).
     assert!((manual - 0.85).abs() <= 0.07, "manual validation {manual:.3}, the study about 0.85");
     assert!((irregular - 0.75).abs() <= 0.08, "robotic irregular {irregular:.3}, the study about 0.75");
+}
+
+#[test]
+fn classifier_i_orders_the_robotic_panels_flat_above_irregular_on_the_mean_over_three_seeds() {
+    // Seeds 21 (shipped), 22, 23, step I. Robotic flat minus irregular over the sweep's 6
+    // seeds at full size: +3.4 points on average, −2.9 to +12.0 per seed (5.8 standard
+    // deviation): the mean of three fresh seeds would have the study's sign about 85 % of
+    // the time; on these fixed seeds it checks, with 4 points of margin, that the relief's
+    // effect on classifier I stays. These reduced runs: flat / irregular 0.678 / 0.690 (21), 0.677 / 0.668 (22),
+    // 0.842 / 0.715 (23); mean manual 0.855, flat 0.732, irregular 0.691.
+    let scores: Vec<(f64, f64, f64)> = [21, 22, 23].into_iter().map(|seed| accuracies(&reduced_run(seed, &["I"]), "I")).collect();
+    let mean = |pick: fn(&(f64, f64, f64)) -> f64| scores.iter().map(pick).sum::<f64>() / scores.len() as f64;
+    let (manual, flat, irregular) = (mean(|s| s.0), mean(|s| s.1), mean(|s| s.2));
+    eprintln!("classifier I, mean over seeds 21-23: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
+    assert!(manual > flat && flat > irregular, "I over seeds 21-23: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
 }
