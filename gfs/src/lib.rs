@@ -13,6 +13,7 @@ pub mod acquisition;
 pub mod calibration_file;
 pub mod camera;
 pub mod classifiers;
+pub mod cli;
 pub mod cloud;
 pub mod deposition;
 pub mod depth_compensation;

@@ -57,7 +57,7 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    init_logging(cli.verbose);
+    gfs::cli::init_logging(cli.verbose);
     let result: anyhow::Result<()> = match cli.command {
         Command::Thickness(args) => thickness::run(args),
         Command::Calibrate(command) => calibrate::run(command),
@@ -68,26 +68,5 @@ fn main() -> ExitCode {
         Command::Classify(args) => classify::run(args),
         Command::RadiusStudy(args) => radius_study::run(args),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("error: {}", gfs::io::chain_message(err.as_ref()));
-            ExitCode::FAILURE
-        }
-    }
-}
-
-fn init_logging(verbose: u8) {
-    let default = match verbose {
-        0 => "warn",
-        1 => "info",
-        2 => "debug",
-        _ => "trace",
-    };
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .init();
+    gfs::cli::exit(result)
 }
