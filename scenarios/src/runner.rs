@@ -37,4 +37,9 @@ impl ScenarioRunner for ClosedLoop {
         let report = run_to_dir(&scenario, run.out_dir, false, None)?;
         serde_json::to_value(&report).context("serialising the report")
     }
+
+    fn check(&self, scenario: &toml::Table, scenario_dir: &Path) -> Result<()> {
+        Scenario::from_table(scenario, "with the sweep's `[set]` and axis values", scenario_dir)?;
+        Ok(())
+    }
 }

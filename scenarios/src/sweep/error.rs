@@ -70,6 +70,19 @@ pub enum SweepError {
         /// The keys or the index range that exist at `parent`.
         available: String,
     },
+    /// A run's scenario (the base with the `[set]` keys and the run's values) is one the
+    /// runner refuses.
+    #[error("run {run} ({params}) of the base scenario {scenario}: {message}")]
+    InvalidRun {
+        /// The base scenario file.
+        scenario: PathBuf,
+        /// The run's id.
+        run: String,
+        /// The run's axis values, `key = value, …` (`no axis values` without axes).
+        params: String,
+        /// Why the runner refuses it.
+        message: String,
+    },
     /// An axis value's type differs from the base scenario's value at that key.
     #[error(
         "axis `{path}`: value {value} is {found}, but the base scenario {scenario} has {expected} there"

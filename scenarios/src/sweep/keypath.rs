@@ -111,6 +111,49 @@ impl KeyPath {
         Ok(())
     }
 
+    /// Sets the value at this path in `doc`, creating the tables on the way that `doc`
+    /// lacks (a sweep's `[set]` keys: the base scenario may leave them to their defaults).
+    /// Where `doc` has a value there already, `value` must have its type (an integer
+    /// becomes a float where `doc` has a float). The path cannot pass through a value that
+    /// is not a table, nor into an array element that `doc` lacks. The error is the reason
+    /// in words; the caller names the key and the file.
+    pub fn insert(&self, doc: &mut toml::Table, value: toml::Value) -> Result<(), String> {
+        if let toml::Value::Float(x) = value
+            && !x.is_finite()
+        {
+            return Err(format!("{} is not a finite value", display_value(&value)));
+        }
+        if let Ok(existing) = self.resolve(doc, Path::new("")) {
+            let value = same_type(existing, value).map_err(|value| {
+                format!(
+                    "value {} is {}, but the base scenario has {} there",
+                    display_value(&value),
+                    type_name(&value),
+                    type_name(existing)
+                )
+            })?;
+            return self.set(doc, value, Path::new("")).map_err(|e| e.to_string());
+        }
+        let segments: Vec<&str> = self.segments().collect();
+        let (last, parents) = segments.split_last().expect("a parsed key path has a segment");
+        let mut table = doc;
+        // The path is new somewhere: walk the tables, creating the missing ones (an array
+        // on the way would need an element the base lacks).
+        for (depth, segment) in parents.iter().enumerate() {
+            let entry = table
+                .entry((*segment).to_owned())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            table = match entry {
+                toml::Value::Table(inner) => inner,
+                other => {
+                    return Err(format!("`{}` is {}, not a table", segments[..=depth].join("."), type_name(other)));
+                }
+            };
+        }
+        table.insert((*last).to_owned(), value);
+        Ok(())
+    }
+
     fn unknown(&self, scenario: &Path, missing: &str, parent: &str, available: &str) -> SweepError {
         SweepError::UnknownKey {
             scenario: scenario.to_owned(),
@@ -166,12 +209,16 @@ pub fn conform(
             format!("{} (finite values only)", type_name(base)),
         ));
     }
-    match (base, value) {
+    same_type(base, value).map_err(|value| wrong(&value, type_name(base).to_owned()))
+}
+
+/// `value` in the type of `existing`: an integer becomes a float where `existing` is one;
+/// otherwise the types must match, and a mismatched `value` is handed back.
+fn same_type(existing: &toml::Value, value: toml::Value) -> Result<toml::Value, toml::Value> {
+    match (existing, value) {
         (toml::Value::Float(_), toml::Value::Integer(i)) => Ok(toml::Value::Float(i as f64)),
-        (base, value) if std::mem::discriminant(base) == std::mem::discriminant(&value) => {
-            Ok(value)
-        }
-        (base, value) => Err(wrong(&value, type_name(base).to_owned())),
+        (existing, value) if std::mem::discriminant(existing) == std::mem::discriminant(&value) => Ok(value),
+        (_, value) => Err(value),
     }
 }
 
@@ -332,5 +379,42 @@ mod tests {
         );
         assert!(conform(&path, &float, toml::Value::String("fast".into()), scenario).is_err());
         assert!(conform(&path, &float, toml::Value::Float(f64::NAN), scenario).is_err());
+    }
+
+    #[test]
+    fn insert_creates_missing_tables_and_keeps_the_types_of_existing_keys() {
+        let mut doc = doc();
+        let frames = KeyPath::parse("scan.frames").expect("valid");
+        frames.insert(&mut doc, toml::Value::Integer(10)).expect("a new table");
+        assert_eq!(frames.resolve(&doc, Path::new("b")).expect("set"), &toml::Value::Integer(10));
+        let steps = KeyPath::parse("strategy.steps").expect("valid");
+        let value = toml::Value::Array(vec!["I".into()]);
+        steps.insert(&mut doc, value.clone()).expect("an array value");
+        assert_eq!(steps.resolve(&doc, Path::new("b")).expect("set"), &value);
+        // An existing key keeps its type: an integer for a float becomes the float.
+        let standoff = KeyPath::parse("process.spray.standoff_m").expect("valid");
+        standoff.insert(&mut doc, toml::Value::Integer(1)).expect("promoted");
+        assert_eq!(standoff.resolve(&doc, Path::new("b")).expect("set"), &toml::Value::Float(1.0));
+        let new_key = KeyPath::parse("process.spray.passes").expect("valid");
+        new_key.insert(&mut doc, toml::Value::Integer(3)).expect("a new key in an existing table");
+        assert_eq!(doc["process"]["spray"]["speed_m_per_s"], toml::Value::Float(0.3), "its neighbours stay");
+        let existing_element = KeyPath::parse("cameras.0.exposure_us").expect("valid");
+        existing_element.insert(&mut doc, toml::Value::Integer(100)).expect("an existing array element");
+        assert_eq!(doc["cameras"][0]["exposure_us"], toml::Value::Integer(100));
+    }
+
+    #[test]
+    fn insert_refuses_wrong_types_scalars_on_the_way_new_array_elements_and_non_finite_values() {
+        let mut doc = doc();
+        let cases = [
+            ("process.spray.standoff_m", toml::Value::String("far".into()), "value \"far\" is a string, but the base scenario has a float there"),
+            ("seed.x", toml::Value::Integer(1), "`seed` is an integer, not a table"),
+            ("cameras.1.exposure_us", toml::Value::Integer(1), "`cameras` is an array, not a table"),
+            ("scan.standoff_m", toml::Value::Float(f64::INFINITY), "inf is not a finite value"),
+        ];
+        for (key, value, expected) in cases {
+            let err = KeyPath::parse(key).expect("valid").insert(&mut doc, value).expect_err(key);
+            assert!(err.contains(expected), "{key}: {err}");
+        }
     }
 }

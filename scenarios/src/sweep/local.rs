@@ -100,6 +100,7 @@ pub fn run_local(
 ) -> Result<LocalSweep, SweepError> {
     jobs(options, available_cores())?;
     let plan = Plan::new(spec, 1)?;
+    plan.check_runs(runner)?;
     plan.check_dir(dir)?;
     create_dir_all(dir)?;
     let _lock = try_lock(&dir.join(LOCK_FILE), Mode::Exclusive)?;

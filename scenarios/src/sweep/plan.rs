@@ -3,7 +3,7 @@
 //! ```text
 //! DIR/sweep.json          the plan: sweep id, axes, metrics, shards, every run (id, point,
 //!                         seed, parameters); written first, and checked on every later use
-//! DIR/base.toml           the base scenario as it was when planned
+//! DIR/base.toml           the base scenario as it was when planned, `[set]` keys set
 //! DIR/runs/<id>/          one finished run: run.json (status, error, wall time), report.json
 //!                         (when it succeeded), scenario.toml (the scenario it ran), and
 //!                         whatever the runner wrote
@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use super::axes::{RunSpec, expand};
 use super::files::{create_dir_all, read_json, read_toml, write_bytes, write_json};
 use super::hash::sweep_id;
-use super::{KeyPath, Metric, RunId, SweepError, SweepSpec};
+use super::{KeyPath, Metric, RunId, ScenarioRunner, SweepError, SweepSpec};
 
 /// The plan file in a results directory.
 pub const PLAN_FILE: &str = "sweep.json";
@@ -66,17 +66,23 @@ pub struct Plan {
     pub duplicates_dropped: usize,
     /// Every run.
     pub runs: Vec<RunSpec>,
-    /// The base scenario (stored beside the plan in `base.toml`).
+    /// The base scenario with the sweep's `[set]` keys (stored beside the plan in
+    /// `base.toml`).
     #[serde(skip)]
     pub base: toml::Table,
 }
 
 impl Plan {
-    /// Plans `spec`: reads its base scenario, expands and checks every axis, splits the
-    /// runs into `shards` shards.
+    /// Plans `spec`: reads its base scenario, sets its `[set]` keys, expands and checks
+    /// every axis, splits the runs into `shards` shards.
     pub fn new(spec: &SweepSpec, shards: usize) -> Result<Self, SweepError> {
         check_shards(shards)?;
-        let base = read_toml(&spec.base)?;
+        let mut base = read_toml(&spec.base)?;
+        for (key, value) in &spec.set {
+            key.insert(&mut base, value.clone()).map_err(|reason| {
+                SweepError::spec(&spec.path, format!("`[set]` key `{key}` in the base scenario {}: {reason}", spec.base.display()))
+            })?;
+        }
         let expansion = expand(spec, &base)?;
         let base_scenario =
             std::fs::canonicalize(&spec.base).map_err(|e| SweepError::read(&spec.base, e))?;
@@ -204,6 +210,25 @@ impl Plan {
             .filter(|(i, _)| i % self.shards == index)
             .map(|(_, r)| r)
             .collect())
+    }
+
+    /// Checks every run's scenario with `runner` ([`ScenarioRunner::check`]); the first
+    /// one refused is the error. A sweep checks its runs before it writes its plan.
+    pub fn check_runs(&self, runner: &dyn ScenarioRunner) -> Result<(), SweepError> {
+        for run in &self.runs {
+            let scenario = run.scenario(&self.base, &self.base_scenario)?;
+            runner.check(&scenario, self.scenario_dir()).map_err(|e| SweepError::InvalidRun {
+                scenario: self.base_scenario.clone(),
+                run: run.id.to_string(),
+                params: if run.params.is_empty() {
+                    "no axis values".to_owned()
+                } else {
+                    run.params.iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ")
+                },
+                message: format!("{e:#}"),
+            })?;
+        }
+        Ok(())
     }
 
     /// The directory of the base scenario (relative paths in it are relative to this).

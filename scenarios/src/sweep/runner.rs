@@ -32,4 +32,13 @@ pub struct RunContext<'a> {
 pub trait ScenarioRunner: Sync {
     /// Runs the scenario of `run` and returns the report as JSON.
     fn run(&self, run: &RunContext<'_>) -> anyhow::Result<serde_json::Value>;
+
+    /// Checks a run's scenario as `run` would read it, before any run starts
+    /// ([`super::Plan::check_runs`]): a key the scenario does not know or a value out of
+    /// its range then fails the sweep at planning, naming the run, instead of failing every
+    /// run. The default accepts every scenario.
+    fn check(&self, scenario: &toml::Table, scenario_dir: &Path) -> anyhow::Result<()> {
+        let _ = (scenario, scenario_dir);
+        Ok(())
+    }
 }

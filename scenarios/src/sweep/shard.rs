@@ -24,10 +24,12 @@ pub const SHARD_INDEX_VARS: [&str; 2] = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_
 /// The directory of the per-shard lock files in a results directory.
 const LOCKS_DIR: &str = "locks";
 
-/// Plans `spec` into `dir` split into `shards` shards. Reusing a directory that holds the
-/// same sweep keeps its finished runs and changes only the split.
-pub fn plan(spec: &SweepSpec, dir: &Path, shards: usize) -> Result<Plan, SweepError> {
+/// Plans `spec` into `dir` split into `shards` shards, every run's scenario checked by
+/// `runner` first. Reusing a directory that holds the same sweep keeps its finished runs
+/// and changes only the split.
+pub fn plan(spec: &SweepSpec, dir: &Path, shards: usize, runner: &dyn ScenarioRunner) -> Result<Plan, SweepError> {
     let plan = Plan::new(spec, shards)?;
+    plan.check_runs(runner)?;
     plan.check_dir(dir)?;
     create_dir_all(dir)?;
     let _lock = try_lock(&dir.join(LOCK_FILE), Mode::Exclusive)?;

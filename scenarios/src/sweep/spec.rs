@@ -8,27 +8,31 @@
 //! metrics = ["thickness.I.iterations", "/thickness/I/material_used_over_design"]
 //! plots = ["thickness.I.iterations"]            # optional; default: every metric
 //!
+//! [set]                                         # the same value in every run, created
+//! scan.frames = 10                              # where the base leaves it to its default
+//! material.gfrc.rebound_normal = 0.1
+//! scan.overlap = 0.2
+//!
 //! [grid]                                        # the Cartesian product of these axes
 //! process.spray.speed_m_per_s = [0.2, 0.3, 0.4] # a list of values
-//! process.spray.standoff_m = { linspace = [0.3, 0.5], steps = 3 }
-//! "gfs.surface.radius_m" = { logspace = [0.005, 0.05], steps = 4 }  # quoted keys work too
+//! "process.spray.standoff_m" = { linspace = [0.3, 0.5], steps = 3 }  # quoted keys work too
 //!
 //! [random]                                      # `samples` draws, crossed with the grid
 //! samples = 8
 //! seed = 42
 //! [random.axes]
-//! sim.material.rebound = { uniform = [0.1, 0.3] }
-//! sim.camera.noise_scale = { log_uniform = [0.5, 2.0] }
-//! gfs.thickness.scan_poses = { integers = [4, 12] }   # inclusive
-//! gfs.surface.classifier = { choice = ["forest", "knn"] }
+//! material.gfrc.rebound_normal = { uniform = [0.05, 0.2] }  # a key `[set]` gave the base
+//! process.spray.line_spacing_m = { log_uniform = [0.05, 0.1] }
+//! scan.overlap = { choice = [0.1, 0.2, 0.3] }  # also { integers = [a, b] }, inclusive
 //! ```
 //!
-//! Keys inside `[grid]` and `[random.axes]` are the base scenario's key paths, written as
+//! Keys inside `[set]`, `[grid]` and `[random.axes]` are the base scenario's key paths, written as
 //! TOML dotted keys (or quoted, or as nested tables): `process.spray.speed_m_per_s = [...]`
 //! and `[grid.process.spray] speed_m_per_s = [...]` are the same axis. A table is an axis
 //! specification when it has one of the keywords `linspace`, `logspace` (grid) or
 //! `uniform`, `log_uniform`, `integers`, `choice` (random); any other table is a level of
-//! key path.
+//! key path. `[set]` keys may be absent from the base (they are created); axis keys must be
+//! in the base or in `[set]`.
 
 use std::path::{Path, PathBuf};
 
@@ -55,6 +59,11 @@ pub struct SweepSpec {
     pub grid: Vec<GridAxis>,
     /// The randomly sampled axes, if any.
     pub random: Option<RandomAxes>,
+    /// `[set]`: keys every run sets to the same value, in key order, whether the base
+    /// scenario has them or leaves them to their defaults (a reduced copy of the base:
+    /// fewer frames, fewer steps). They are applied to the base before the axes, so an axis
+    /// may vary a key that only `[set]` gives the base.
+    pub set: Vec<(KeyPath, toml::Value)>,
 }
 
 /// One grid axis.
@@ -139,8 +148,8 @@ pub enum Distribution {
     Choice(Vec<toml::Value>),
 }
 
-const TOP_KEYS: [&str; 7] = [
-    "name", "base", "seeds", "metrics", "plots", "grid", "random",
+const TOP_KEYS: [&str; 8] = [
+    "name", "base", "seeds", "metrics", "plots", "set", "grid", "random",
 ];
 const GRID_KEYWORDS: [&str; 2] = ["linspace", "logspace"];
 const RANDOM_KEYWORDS: [&str; 4] = ["uniform", "log_uniform", "integers", "choice"];
@@ -219,6 +228,16 @@ impl SweepSpec {
             Some(toml::Value::Table(table)) => Some(parse_random(path, table)?),
             Some(other) => return Err(err(format!("`random` must be a table, not {other}"))),
         };
+        let set = match doc.get("set") {
+            None => Vec::new(),
+            Some(toml::Value::Table(table)) => {
+                let mut leaves = Vec::new();
+                flatten(path, "set", "", table, &[], &mut leaves)?;
+                leaves.sort_by(|a, b| a.0.cmp(&b.0));
+                leaves
+            }
+            Some(other) => return Err(err(format!("`set` must be a table, not {other}"))),
+        };
         if let Some(random) = &random
             && let Some(axis) = random
                 .axes
@@ -239,6 +258,7 @@ impl SweepSpec {
             plots,
             grid,
             random,
+            set,
         })
     }
 
@@ -649,6 +669,17 @@ mod tests {
     }
 
     #[test]
+    fn set_keys_are_flattened_and_sorted() {
+        let spec = parse(
+            "base = 'b.toml'\nseeds = [1]\n[set]\nstrategy.steps = ['I']\n[set.scan]\nframes = 10\n[set.scan.camera]\nmultipath = false",
+        )
+        .expect("valid");
+        let keys: Vec<String> = spec.set.iter().map(|(k, _)| k.to_string()).collect();
+        assert_eq!(keys, ["scan.camera.multipath", "scan.frames", "strategy.steps"]);
+        assert_eq!(spec.set[1].1, toml::Value::Integer(10));
+    }
+
+    #[test]
     fn empty_axes_are_errors() {
         let base = "base = \"b.toml\"\nseeds = [1]\n";
         for axes in [
@@ -700,6 +731,10 @@ mod tests {
             (
                 "base = 'b.toml'\nseeds = [1]\n[grid]\na = [1]\n[random]\nsamples = 2\nseed = 1\n[random.axes]\na = { uniform = [0, 1] }",
                 "both a grid and a random axis",
+            ),
+            (
+                "base = 'b.toml'\nseeds = [1]\nset = 3",
+                "`set` must be a table",
             ),
         ];
         for (text, expected) in cases {

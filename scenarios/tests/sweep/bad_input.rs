@@ -83,7 +83,7 @@ fn a_missing_base_scenario_names_the_file() {
 fn a_shard_index_out_of_range_is_refused() {
     let fx = Fixture::grid("[0.2, 0.3]", "[0.4]", "[1]");
     let out = fx.out();
-    shard::plan(&fx.spec(), &out, 2).expect("plan");
+    shard::plan(&fx.spec(), &out, 2, &TestRunner::working(1_000)).expect("plan");
     let runner = TestRunner::working(1_000);
     let err = run_shard(&out, 2, &runner, &quiet()).expect_err("out of range");
     assert_eq!(
@@ -120,7 +120,7 @@ fn a_results_directory_of_another_sweep_is_refused_untouched() {
             .contains("holds the results of another sweep"),
         "{err}"
     );
-    let err = shard::plan(&other.spec(), &out, 2).expect_err("planning it there too");
+    let err = shard::plan(&other.spec(), &out, 2, &TestRunner::working(1_000)).expect_err("planning it there too");
     assert!(matches!(err, SweepError::OtherSweep { .. }), "{err}");
     // The same sweep with an edited base scenario is another sweep as well.
     std::fs::write(
@@ -160,7 +160,7 @@ fn a_non_empty_directory_without_a_sweep_is_refused() {
 fn an_edited_plan_is_refused() {
     let fx = Fixture::grid("[0.2, 0.3]", "[0.4]", "[1]");
     let out = fx.out();
-    shard::plan(&fx.spec(), &out, 1).expect("plan");
+    shard::plan(&fx.spec(), &out, 1, &TestRunner::working(1_000)).expect("plan");
     let text = std::fs::read_to_string(out.join("sweep.json")).expect("plan");
     std::fs::write(out.join("sweep.json"), text.replacen("0.3", "0.35", 1)).expect("edit");
     let err = run_shard(&out, 0, &TestRunner::working(1_000), &quiet()).expect_err("edited plan");
@@ -170,7 +170,7 @@ fn an_edited_plan_is_refused() {
 #[test]
 fn zero_jobs_or_shards_are_refused() {
     let fx = Fixture::grid("[0.2]", "[0.4]", "[1]");
-    let err = shard::plan(&fx.spec(), &fx.out(), 0).expect_err("zero shards");
+    let err = shard::plan(&fx.spec(), &fx.out(), 0, &TestRunner::working(1_000)).expect_err("zero shards");
     assert!(err.to_string().contains("at least one shard"), "{err}");
     let options = ExecOptions {
         jobs: Some(0),

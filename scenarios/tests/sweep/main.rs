@@ -7,6 +7,7 @@ mod fixture;
 mod local;
 mod resume;
 mod runner;
+mod set;
 mod shard;
 mod shipped;
 mod worker;

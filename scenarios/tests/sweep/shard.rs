@@ -12,7 +12,7 @@ use crate::runner::TestRunner;
 fn shards_partition_the_runs_and_collect_gathers_them() {
     let fx = Fixture::grid("[0.2, 0.3, 0.4]", "[0.3, 0.5]", "[1, 2]");
     let out = fx.out();
-    let plan = shard::plan(&fx.spec(), &out, 3).expect("plan");
+    let plan = shard::plan(&fx.spec(), &out, 3, &TestRunner::working(1_000)).expect("plan");
     let mut seen = HashSet::new();
     for index in 0..3 {
         let runs = plan.shard(&out, index).expect("shard");
@@ -48,11 +48,11 @@ fn shards_partition_the_runs_and_collect_gathers_them() {
 fn replanning_the_same_sweep_keeps_finished_runs() {
     let fx = Fixture::grid("[0.2, 0.3]", "[0.4]", "[1, 2, 3]");
     let out = fx.out();
-    shard::plan(&fx.spec(), &out, 2).expect("plan");
+    shard::plan(&fx.spec(), &out, 2, &TestRunner::working(1_000)).expect("plan");
     let runner = TestRunner::working(1_000);
     run_shard(&out, 0, &runner, &quiet()).expect("shard 0");
     let done = finished_runs(&out);
-    let plan = shard::plan(&fx.spec(), &out, 3).expect("replan into 3 shards");
+    let plan = shard::plan(&fx.spec(), &out, 3, &TestRunner::working(1_000)).expect("replan into 3 shards");
     assert_eq!(Plan::load(&out).expect("plan").shards, 3);
     assert_eq!(finished_runs(&out), done);
     for index in 0..3 {

@@ -92,7 +92,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     match args.action {
         Some(Action::Plan { sweep, out, shards }) => {
             let spec = SweepSpec::from_file(&sweep)?;
-            let plan = shard::plan(&spec, &out, shards)?;
+            let plan = shard::plan(&spec, &out, shards, scenario_runner()?.as_ref())?;
             print_plan(&plan, &out);
             Ok(())
         }
@@ -118,9 +118,12 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
                 );
             };
             let spec = SweepSpec::from_file(&sweep)?;
-            // Bad input (keys, types, another sweep in DIR) is reported before the runner starts.
-            Plan::new(&spec, 1)?.check_dir(&out)?;
+            // Bad input (keys, types, values the scenario refuses, another sweep in DIR) is
+            // reported before the runner starts.
             let runner = scenario_runner()?;
+            let plan = Plan::new(&spec, 1)?;
+            plan.check_runs(runner.as_ref())?;
+            plan.check_dir(&out)?;
             let sweep = run_local(&spec, &out, runner.as_ref(), &args.local.exec.options())?;
             print_exec(&sweep.exec);
             print_results(&sweep.results, &out);
