@@ -24,7 +24,7 @@ fn every_shipped_sweep_plans_and_each_run_is_a_valid_scenario() {
         names.push(spec.name);
     }
     names.sort();
-    assert_eq!(names, ["speed_standoff", "transfer_seeds", "transfer_step_i", "wet_views"]);
+    assert_eq!(names, ["speed_standoff", "transfer_reduced", "transfer_seeds", "wet_views"]);
 }
 
 /// The sweep file example of `scenarios/README.md` ("Sweep files") plans against its base
