@@ -1,12 +1,13 @@
-//! The `spraycell sweep` commands that need no scenario runner, end to end: `plan` and
-//! `collect` of the real binary, with the shards run by the test runner in between.
+//! The `spraycell sweep` commands that run no scenario, end to end: `plan` (which only
+//! checks every run's scenario with the closed loop) and `collect` of the real binary, with
+//! the shards run by the test runner in between.
 
 use std::process::{Command, Output};
 
 use scenarios::sweep::shard::run_shard;
 use scenarios::sweep::{ExecOptions, Plan};
 
-use crate::fixture::{Fixture, METRICS};
+use crate::fixture::{Fixture, METRICS, SCENARIO_BASE};
 use crate::runner::TestRunner;
 
 fn spraycell(args: &[&std::ffi::OsStr]) -> Output {
@@ -22,7 +23,8 @@ fn text(bytes: &[u8]) -> String {
 
 #[test]
 fn plan_run_shards_and_collect_through_the_cli() {
-    let fx = Fixture::grid("[0.2, 0.3]", "[0.3, 0.5]", "[1, 2]");
+    // `sweep plan` reads every run's scenario as the closed loop would: a base it accepts.
+    let fx = Fixture::grid_on(SCENARIO_BASE, "[0.2, 0.3]", "[0.3, 0.5]", "[1, 2]");
     let out = fx.out();
     let plan = spraycell(&[
         "sweep".as_ref(),

@@ -14,6 +14,22 @@ standoff_m = 0.4
 passes = 2
 "#;
 
+/// [`BASE`] as a scenario the closed loop accepts too (it knows no `passes`), for the
+/// commands that check every run's scenario with it (`spraycell sweep plan`).
+pub const SCENARIO_BASE: &str = r#"
+[scenario]
+name = "test panel"
+
+[mould]
+kind = "flat"
+size_m = [0.36, 0.30]
+centre_m = [1.3, 0.0, 0.5]
+
+[process.spray]
+speed_m_per_s = 0.3
+standoff_m = 0.4
+"#;
+
 /// The metrics the test runner reports.
 pub const METRICS: &str = r#"metrics = ["thickness.I.iterations", "thickness.I.material_used_over_design", "thickness.I.fraction_within_tolerance"]"#;
 
@@ -27,8 +43,13 @@ pub struct Fixture {
 impl Fixture {
     /// Writes the base scenario and a sweep file whose body is `sweep`.
     pub fn new(sweep: &str) -> Self {
+        Self::with_base(BASE, sweep)
+    }
+
+    /// [`Fixture::new`] with `base` as the base scenario.
+    pub fn with_base(base: &str, sweep: &str) -> Self {
         let dir = tempfile::tempdir().expect("tempdir");
-        std::fs::write(dir.path().join("base.toml"), BASE).expect("write base");
+        std::fs::write(dir.path().join("base.toml"), base).expect("write base");
         std::fs::write(
             dir.path().join("sweep.toml"),
             format!("base = \"base.toml\"\n{sweep}"),
@@ -39,7 +60,12 @@ impl Fixture {
 
     /// A grid of speed x stand-off over `seeds` seeds with the three metrics.
     pub fn grid(speeds: &str, standoffs: &str, seeds: &str) -> Self {
-        Self::new(&format!(
+        Self::grid_on(BASE, speeds, standoffs, seeds)
+    }
+
+    /// [`Fixture::grid`] on the base scenario `base`.
+    pub fn grid_on(base: &str, speeds: &str, standoffs: &str, seeds: &str) -> Self {
+        Self::with_base(base, &format!(
             "seeds = {seeds}\n{METRICS}\n[grid]\nprocess.spray.speed_m_per_s = {speeds}\nprocess.spray.standoff_m = {standoffs}\n"
         ))
     }
