@@ -118,12 +118,9 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
                 );
             };
             let spec = SweepSpec::from_file(&sweep)?;
-            // Bad input (keys, types, values the scenario refuses, another sweep in DIR) is
-            // reported before the runner starts.
+            // `run_local` reports bad input (keys, types, values the scenario refuses,
+            // another sweep in DIR) before it writes anything or starts a run.
             let runner = scenario_runner()?;
-            let plan = Plan::new(&spec, 1)?;
-            plan.check_runs(runner.as_ref())?;
-            plan.check_dir(&out)?;
             let sweep = run_local(&spec, &out, runner.as_ref(), &args.local.exec.options())?;
             print_exec(&sweep.exec);
             print_results(&sweep.results, &out);
