@@ -66,9 +66,10 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
 
 #[test]
 fn classifier_i_orders_the_robotic_panels_flat_above_irregular_on_the_mean_over_three_seeds() {
-    // Seeds 21 (shipped), 22, 23, step I. Robotic flat minus irregular over the sweep's 6
-    // seeds at full size: +3.4 points on average, −2.9 to +12.0 per seed (5.8 standard
-    // deviation): the mean of three fresh seeds would have the study's sign about 85 % of
+    // Seeds 21 (shipped), 22, 23, step I. Robotic flat minus irregular over the 6 seeds of
+    // `sweeps/transfer_seeds.toml` at full size: +3.4 points on average, −2.9 to +12.0 per
+    // seed (5.8 standard deviation); over the 12 of `sweeps/transfer_reduced.toml`: +3.7 ± 1.4
+    // (standard error): the mean of three fresh seeds would have the study's sign about 85 % of
     // the time; on these fixed seeds it checks, with 4 points of margin, that the relief's
     // effect on classifier I stays. These reduced runs: flat / irregular 0.678 / 0.690 (21), 0.677 / 0.668 (22),
     // 0.842 / 0.715 (23); mean manual 0.855, flat 0.732, irregular 0.691.

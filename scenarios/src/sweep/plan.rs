@@ -213,9 +213,12 @@ impl Plan {
     }
 
     /// Checks every run's scenario with `runner` ([`ScenarioRunner::check`]); the first
-    /// one refused is the error. A sweep checks its runs before it writes its plan.
+    /// one refused is the error. Runs of one parameter combination differ only in the seed,
+    /// which the scenario does not carry, so each combination is checked once. A sweep
+    /// checks its runs before it writes its plan.
     pub fn check_runs(&self, runner: &dyn ScenarioRunner) -> Result<(), SweepError> {
-        for run in &self.runs {
+        let mut checked = std::collections::HashSet::new();
+        for run in self.runs.iter().filter(|run| checked.insert(run.point)) {
             let scenario = run.scenario(&self.base, &self.base_scenario)?;
             runner.check(&scenario, self.scenario_dir()).map_err(|e| SweepError::InvalidRun {
                 scenario: self.base_scenario.clone(),

@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use scenarios::runner::ClosedLoop;
+use scenarios::scenario::Scenario;
 use scenarios::sweep::{ExecOptions, Plan, SweepSpec, run_local};
 
 /// A sweep of the shipped quickstart over one seed, with `set` as its `[set]` table and
@@ -20,6 +21,17 @@ fn sweep_with(dir: &Path, set: &str, grid: &str) -> SweepSpec {
     SweepSpec::from_file(&path).expect("a valid sweep file")
 }
 
+/// The scenario of every run of `plan`, as the closed loop reads it.
+fn run_scenarios(plan: &Plan, spec: &SweepSpec) -> Vec<Scenario> {
+    plan.runs
+        .iter()
+        .map(|run| {
+            let table = run.scenario(&plan.base, &spec.base).expect("the run's scenario");
+            Scenario::from_table(&table, "run", plan.scenario_dir()).expect("valid")
+        })
+        .collect()
+}
+
 /// [`sweep_with`] over two nozzle speeds.
 fn sweep(dir: &Path, set: &str) -> SweepSpec {
     sweep_with(dir, set, "process.spray.speed_m_per_s = [0.3, 0.4]")
@@ -33,9 +45,7 @@ fn set_keys_absent_from_the_base_reach_every_run() {
     let plan = Plan::new(&spec, 1).expect("plans");
     plan.check_runs(&ClosedLoop).expect("the closed loop accepts every run");
     assert_eq!(plan.runs.len(), 2);
-    for run in &plan.runs {
-        let table = run.scenario(&plan.base, &spec.base).expect("the run's scenario");
-        let scenario = scenarios::scenario::Scenario::from_table(&table, "run", plan.scenario_dir()).expect("valid");
+    for scenario in run_scenarios(&plan, &spec) {
         assert_eq!(scenario.scan.frames, 5);
         assert_eq!(scenario.scan.overlap, 0.3);
         assert_eq!(scenario.strategy.steps, ["I", "II"]);
@@ -48,14 +58,7 @@ fn an_axis_may_vary_a_key_that_only_set_gives_the_base() {
     let spec = sweep_with(dir.path(), "material.gfrc.rebound_normal = 0.1", "material.gfrc.rebound_normal = [0.05, 0.2]");
     let plan = Plan::new(&spec, 1).expect("plans");
     plan.check_runs(&ClosedLoop).expect("valid runs");
-    let rebounds: Vec<f64> = plan
-        .runs
-        .iter()
-        .map(|run| {
-            let table = run.scenario(&plan.base, &spec.base).expect("the run's scenario");
-            scenarios::scenario::Scenario::from_table(&table, "run", plan.scenario_dir()).expect("valid").material.gfrc.rebound_normal
-        })
-        .collect();
+    let rebounds: Vec<f64> = run_scenarios(&plan, &spec).iter().map(|s| s.material.gfrc.rebound_normal).collect();
     assert_eq!(rebounds, [0.05, 0.2]);
     // Without `[set]` the axis names a key the base lacks: refused when planned.
     let spec = sweep_with(dir.path(), "", "material.gfrc.rebound_normal = [0.05, 0.2]");
