@@ -4,7 +4,8 @@
 //!
 //! This is the only crate that sees both the truth and the GFS output.
 //!
-//! - [`scenario::Scenario`]: a scenario file (TOML) read and validated.
+//! - [`scenario::Scenario`]: a scenario file (TOML) read and validated; [`overrides`]: keys
+//!   set over a file's values for one run (`spraycell run --set`).
 //! - [`cell::Cell`]: the simulated cell — robot with its pose errors, tools, camera rig,
 //!   material, clock — that works and scans the part.
 //! - [`inspection`]: what crosses into the GFS ([`inspection::CellData`]) and the GFS's
@@ -23,6 +24,7 @@ pub mod commissioning;
 pub mod defects;
 pub mod inspection;
 pub mod metrics;
+pub mod overrides;
 pub mod plot;
 pub mod production;
 pub mod recording;

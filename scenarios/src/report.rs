@@ -360,6 +360,9 @@ pub struct Report {
     pub description: String,
     /// Its seed.
     pub seed: u64,
+    /// The keys set over the scenario file's values (`spraycell run --set`), as
+    /// `key = value`; empty for the file as written.
+    pub overrides: Vec<String>,
     /// How the production ended.
     pub outcome: String,
     /// Commissioning.
@@ -393,6 +396,7 @@ impl Report {
             scenario: scenario.scenario.name.clone(),
             description: scenario.scenario.description.clone(),
             seed: scenario.scenario.seed,
+            overrides: scenario.overrides.clone(),
             outcome: String::new(),
             commissioning: CommissioningReport::default(),
             thickness: BTreeMap::new(),
@@ -544,7 +548,8 @@ impl Report {
     /// A few lines for the terminal.
     pub fn summary(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "scenario {} (seed {}): {}", self.scenario, self.seed, self.outcome);
+        let set: String = self.overrides.iter().map(|o| format!(", {o}")).collect();
+        let _ = writeln!(s, "scenario {} (seed {}{set}): {}", self.scenario, self.seed, self.outcome);
         for (step, t) in &self.thickness {
             let _ = writeln!(
                 s,

@@ -38,6 +38,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::overrides::Override;
+
 /// The scenario every `spraycell run` without a file runs: `scenarios/quickstart.toml`,
 /// compiled in so that the binary works from any directory.
 pub const QUICKSTART: &str = include_str!("../quickstart.toml");
@@ -72,6 +74,14 @@ pub enum ScenarioError {
         value: String,
         /// The valid range.
         valid: String,
+    },
+    /// A `--set KEY=VALUE` cannot be applied to the file.
+    #[error("invalid scenario {origin}: {source}")]
+    Override {
+        /// The file, or `<built-in quickstart>`.
+        origin: String,
+        /// What is wrong.
+        source: crate::overrides::OverrideError,
     },
 }
 
@@ -127,6 +137,10 @@ pub struct Scenario {
     /// Where the file was read from (relative paths resolve against it).
     #[serde(skip)]
     pub dir: PathBuf,
+    /// The keys set over the file's values for this run (`spraycell run --set`), as
+    /// `key = value`, in order; the report records them.
+    #[serde(skip)]
+    pub overrides: Vec<String>,
 }
 
 /// `[scenario]`.
@@ -644,17 +658,36 @@ impl Default for OutputSpec {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-            path: path.to_owned(),
-            source,
-        })?;
-        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::from_str(&text, &path.display().to_string(), dir)
+        Self::load(Some(path), &[])
     }
 
     /// The built-in quickstart scenario.
     pub fn quickstart() -> Result<Self, ScenarioError> {
-        Self::from_str(QUICKSTART, "<built-in quickstart>", PathBuf::from("."))
+        Self::load(None, &[])
+    }
+
+    /// The scenario in `file` (the built-in quickstart without one) with `overrides` set
+    /// over its values ([`crate::overrides`]), read and validated as a file is; errors name
+    /// the file and, after an override, the keys set.
+    pub fn load(file: Option<&Path>, overrides: &[Override]) -> Result<Self, ScenarioError> {
+        let (text, origin, dir) = match file {
+            Some(path) => (
+                std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { path: path.to_owned(), source })?,
+                path.display().to_string(),
+                path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            ),
+            None => (QUICKSTART.to_owned(), "<built-in quickstart>".to_owned(), PathBuf::from(".")),
+        };
+        if overrides.is_empty() {
+            return Self::from_str(&text, &origin, dir);
+        }
+        let mut table: toml::Table =
+            text.parse().map_err(|e: toml::de::Error| ScenarioError::Parse { origin: origin.clone(), message: e.to_string() })?;
+        crate::overrides::apply(&mut table, overrides).map_err(|source| ScenarioError::Override { origin: origin.clone(), source })?;
+        let set: Vec<String> = overrides.iter().map(ToString::to_string).collect();
+        let mut scenario = Self::from_table(&table, &format!("{origin} with --set {}", set.join(", ")), &dir)?;
+        scenario.overrides = set;
+        Ok(scenario)
     }
 
     /// Reads a scenario from an already parsed TOML table (e.g. with a sweep's values

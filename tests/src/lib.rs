@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use scenarios::overrides::Override;
 use scenarios::report::Report;
 use scenarios::scenario::Scenario;
 
@@ -14,26 +15,14 @@ pub fn scenario_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios")
 }
 
-/// Loads `scenarios/<name>.toml` with the dotted keys of `edits` set to new values (tables
-/// on the way are created), validated as any scenario.
+/// Loads `scenarios/<name>.toml` with the dotted keys of `edits` set to new values, as
+/// `spraycell run --set` sets them (tables on the way are created, an existing key keeps its
+/// type), validated as any scenario.
 pub fn load(name: &str, edits: &[(&str, toml::Value)]) -> Scenario {
     let path = scenario_dir().join(format!("{name}.toml"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
-    let mut table: toml::Table = text.parse().unwrap_or_else(|e| panic!("parsing {}: {e}", path.display()));
-    for (key, value) in edits {
-        let mut node = &mut table;
-        let mut parts: Vec<&str> = key.split('.').collect();
-        let last = parts.pop().expect("a key");
-        for part in parts {
-            node = node
-                .entry(part)
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-                .as_table_mut()
-                .unwrap_or_else(|| panic!("{key}: {part} is not a table"));
-        }
-        node.insert(last.to_owned(), value.clone());
-    }
-    Scenario::from_table(&table, &path.display().to_string(), &scenario_dir()).unwrap_or_else(|e| panic!("{e}"))
+    let overrides: Vec<Override> =
+        edits.iter().map(|(key, value)| Override::new(key, value.clone()).unwrap_or_else(|e| panic!("{e}"))).collect();
+    Scenario::load(Some(&path), &overrides).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The reductions every CI scenario test uses: fewer frames per pose (the noise of 5

@@ -32,7 +32,7 @@ mod table;
 pub use axes::{Expansion, RunSpec, expand};
 pub use error::SweepError;
 pub use hash::RunId;
-pub use keypath::KeyPath;
+pub use keypath::{KeyPath, display_value};
 pub use local::{ExecOptions, ExecSummary, LocalSweep, available_cores, execute, run_local};
 pub use metric::{Metric, MetricError};
 pub use plan::{BASE_FILE, PLAN_FILE, Plan, RESULTS_DIR, RUNS_DIR};

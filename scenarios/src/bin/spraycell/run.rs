@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
+use scenarios::overrides::Override;
 use scenarios::scenario::Scenario;
 
 /// Arguments of `spraycell run`.
@@ -16,6 +17,11 @@ pub struct RunArgs {
     /// Overrides the scenario's seed.
     #[arg(long)]
     seed: Option<u64>,
+    /// Sets a scenario key for this run, over the file's value or its default (repeatable):
+    /// `--set scan.frames=10 --set mould.size_m=[1.0,1.0]`. VALUE is TOML; a bare word is a
+    /// string. An existing key keeps its type; the report records the keys set.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<Override>,
     /// Also write a Rerun recording to this file (open it with the rerun 0.36.3 viewer).
     #[arg(long, value_name = "FILE.rrd")]
     rerun: Option<PathBuf>,
@@ -23,10 +29,7 @@ pub struct RunArgs {
 
 /// Runs `spraycell run`.
 pub fn run(args: RunArgs) -> Result<()> {
-    let mut scenario = match &args.scenario {
-        Some(path) => Scenario::from_file(path)?,
-        None => Scenario::quickstart()?,
-    };
+    let mut scenario = Scenario::load(args.scenario.as_deref(), &args.set)?;
     if let Some(seed) = args.seed {
         scenario.scenario.seed = seed;
     }

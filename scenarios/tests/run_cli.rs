@@ -1,0 +1,75 @@
+//! `spraycell run --set KEY=VALUE`: the keys set change the experiment and are recorded in the
+//! report; a key the scenario does not know, a value out of range or of the wrong type fails
+//! before anything is written, naming the key.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn spraycell(args: &[&str], out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_spraycell"))
+        .arg("run")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("run spraycell")
+}
+
+#[test]
+fn set_keys_change_the_run_and_the_report_records_them() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    // The quickstart cut down to a few seconds: a small panel, step I only, 2 frames a pose,
+    // no classifiers and no camera calibration.
+    let set = [
+        "mould.size_m=[0.3, 0.25]",
+        "strategy.steps=[\"I\"]",
+        "scan.frames=2",
+        "classifiers.enabled=false",
+        "commissioning.depth_compensation=false",
+        "commissioning.hand_eye=false",
+    ];
+    let args: Vec<&str> = set.iter().flat_map(|s| ["--set", s]).collect();
+    let output = spraycell(&args, &out);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
+    assert!(stdout.starts_with("scenario quickstart (seed 7, mould.size_m = [0.3, 0.25], strategy.steps = [\"I\"], scan.frames = 2,"), "{stdout}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).expect("report.json")).expect("json");
+    let recorded: Vec<&str> = report["overrides"].as_array().expect("overrides").iter().filter_map(|v| v.as_str()).collect();
+    assert_eq!(
+        recorded,
+        [
+            "mould.size_m = [0.3, 0.25]",
+            "strategy.steps = [\"I\"]",
+            "scan.frames = 2",
+            "classifiers.enabled = false",
+            "commissioning.depth_compensation = false",
+            "commissioning.hand_eye = false"
+        ]
+    );
+    // Step I only, and no classifier was trained.
+    let steps: Vec<&String> = report["thickness"].as_object().expect("thickness").keys().collect();
+    assert_eq!(steps, ["I"]);
+    assert!(report["classification"].as_object().expect("classification").is_empty());
+    assert_eq!(report["decisions"].as_array().expect("decisions").len(), 3, "{}", report["decisions"]);
+}
+
+#[test]
+fn a_bad_set_fails_naming_the_key_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    for (set, expected) in [
+        ("scan.frames=0", "`scan.frames` is 0, expected 1 to 200"),
+        ("scan.framez=3", "unknown field `framez`"),
+        ("scan.standoff_m=near", "`--set scan.standoff_m`: value \"near\" is a string, but the scenario file has a float there"),
+        ("strategy.kind=sometimes", "unknown variant `sometimes`"),
+        ("scan.frames", "there is no `=`"),
+    ] {
+        let output = spraycell(&["--set", set], &out);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{set} was accepted");
+        assert!(stderr.contains(expected), "{set}: {stderr}");
+        assert!(!out.exists(), "{set}: an output directory was written");
+    }
+}
