@@ -94,7 +94,7 @@ pub fn apply(doc: &mut toml::Table, overrides: &[Override]) -> Result<(), Overri
     for o in overrides {
         o.key
             .insert(doc, o.value.clone())
-            .map_err(|reason| OverrideError::Key { key: o.key.to_string(), reason: reason.replace("the base scenario", "the scenario file") })?;
+            .map_err(|reason| OverrideError::Key { key: o.key.to_string(), reason })?;
     }
     Ok(())
 }
@@ -137,7 +137,7 @@ mod tests {
         let err = apply(&mut doc, &[parse("scan.standoff_m=near")]).expect_err("a string for a float");
         assert_eq!(
             err.to_string(),
-            "`--set scan.standoff_m`: value \"near\" is a string, but the scenario file has a float there"
+            "`--set scan.standoff_m`: value \"near\" is a string, but the scenario has a float there"
         );
         let err = apply(&mut doc, &[parse("scan.standoff_m.x=1")]).expect_err("through a float");
         assert!(err.to_string().contains("`scan.standoff_m` is a float, not a table"), "{err}");

@@ -62,7 +62,7 @@ fn a_bad_set_fails_naming_the_key_and_writes_nothing() {
     for (set, expected) in [
         ("scan.frames=0", "`scan.frames` is 0, expected 1 to 200"),
         ("scan.framez=3", "unknown field `framez`"),
-        ("scan.standoff_m=near", "`--set scan.standoff_m`: value \"near\" is a string, but the scenario file has a float there"),
+        ("scan.standoff_m=near", "`--set scan.standoff_m`: value \"near\" is a string, but the scenario has a float there"),
         ("strategy.kind=sometimes", "unknown variant `sometimes`"),
         ("scan.frames", "there is no `=`"),
     ] {

@@ -1,13 +1,15 @@
-//! Classifier transfer (the analogue of the study's Table 5), steps I and II: classifiers
-//! trained on manual flat samples score best on their own held-out pixels, lose accuracy on
-//! the robot-sprayed panels, and land near the study's accuracies. The study's full ordering,
-//! manual above robotic flat above robotic irregular, is asserted for II on one seed (it holds
-//! on 5 of the 6 seeds of `sweeps/transfer_seeds.toml` and on their mean). For I it holds on
-//! the mean over seeds but not on every one: a robotic panel is 1.5–5.4 % undesired, a few
-//! dozen lumps, so its accuracy moves by several points from panel to panel (RESULTS.md,
-//! "Classifier transfer"). So on one seed manual above both is asserted, with the mechanism of
-//! the ordering (the relief is read as a defect, so less of the irregular panel's sound
-//! surface is recognised as sound), and the ordering itself on the mean over three seeds.
+//! Classifier transfer (the analogue of the study's Table 5): classifiers trained on manual
+//! flat samples score best on their own held-out pixels, lose accuracy on the robot-worked
+//! panels, and land near the study's accuracies. The study's full ordering, manual above
+//! robotic flat above robotic irregular, is asserted for II on one seed (it holds on 5 of the
+//! 6 seeds of `sweeps/transfer_seeds.toml` and on their mean). For I it holds on the mean over
+//! seeds but not on every one: a robotic panel is 1.5–5.4 % undesired, a few dozen lumps, so
+//! its accuracy moves by several points from panel to panel (RESULTS.md, "Classifier
+//! transfer"). So on one seed manual above both is asserted, with the mechanism of the
+//! ordering (the relief is read as a defect, so less of the irregular panel's sound surface
+//! is recognised as sound), and the ordering itself on the mean over three seeds. For IV the
+//! robotic panels are level within the seed-to-seed spread (flat above irregular on 7 of 12
+//! seeds), so manual above both and the same mechanism are asserted, not their order.
 
 use scenarios::report::Report;
 use spraycell_tests::{ci_size, load, run};
@@ -38,7 +40,7 @@ fn accuracies(report: &Report, step: &str) -> (f64, f64, f64) {
 
 #[test]
 fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_flat_to_irregular() {
-    let report = reduced_run(21, &["I", "II"]);
+    let report = reduced_run(21, &["I", "II", "III", "IV"]);
     let accuracies = |step: &str| accuracies(&report, step);
     // Compaction: the study's ordering (this reduced run: 0.963 > 0.880 > 0.831).
     let (manual, flat, irregular) = accuracies("II");
@@ -46,13 +48,26 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
     // The relief read as a defect: classifier I recognises less of the irregular panel's
     // sound surface (this reduced run: 0.923 flat, 0.849 irregular; 0.89-0.97 against
     // 0.65-0.85 on each of the sweep's 6 seeds).
-    let desired_recall = |set: &str| {
-        let c = &report.classification["I"][set].confusion.counts;
+    let desired_recall = |step: &str, set: &str| {
+        let c = &report.classification[step][set].confusion.counts;
         c[0] as f64 / (c[0] + c[1]) as f64
     };
-    let (flat_sound, irregular_sound) = (desired_recall("robotic_flat"), desired_recall("robotic_irregular"));
+    let (flat_sound, irregular_sound) = (desired_recall("I", "robotic_flat"), desired_recall("I", "robotic_irregular"));
     eprintln!("classifier I, desired recall: robotic flat {flat_sound:.3}, robotic irregular {irregular_sound:.3}");
     assert!(flat_sound > irregular_sound, "I, sound surface recognised: robotic flat {flat_sound:.3}, robotic irregular {irregular_sound:.3}");
+    // Trowelling: manual above both robotic panels (this reduced run: 0.912 > 0.765, 0.682;
+    // seed 22: 0.918 > 0.680, 0.724; over the 12 seeds of `sweeps/transfer_reduced.toml`
+    // manual is above robotic flat on every one, and 89.8 % against 73.4 % irregular on the
+    // mean), and the relief read as
+    // a defect by classifier IV too (desired recall 0.945 flat, 0.576 irregular; 0.80-0.97
+    // against 0.27-0.76 on each of the 6 full-size seeds). The irregular panel is 40 %
+    // undesired after IV (the trowel's blade does not reach the valleys), so its balanced
+    // accuracy gains on the undesired side what it loses on the sound side.
+    let (manual, flat, irregular) = accuracies("IV");
+    assert!(manual > flat && manual > irregular, "IV: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
+    let (flat_sound, irregular_sound) = (desired_recall("IV", "robotic_flat"), desired_recall("IV", "robotic_irregular"));
+    eprintln!("classifier IV, desired recall: robotic flat {flat_sound:.3}, robotic irregular {irregular_sound:.3}");
+    assert!(flat_sound > irregular_sound + 0.1, "IV, sound surface recognised: robotic flat {flat_sound:.3}, robotic irregular {irregular_sound:.3}");
     let (manual, flat, irregular) = accuracies("I");
     // Balanced accuracy of two classes: 0.5 is chance.
     assert!(manual > 0.6, "manual validation {manual:.3}");

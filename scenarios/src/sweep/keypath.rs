@@ -126,7 +126,7 @@ impl KeyPath {
         if let Ok(existing) = self.resolve(doc, Path::new("")) {
             let value = same_type(existing, value).map_err(|value| {
                 format!(
-                    "value {} is {}, but the base scenario has {} there",
+                    "value {} is {}, but the scenario has {} there",
                     display_value(&value),
                     type_name(&value),
                     type_name(existing)
@@ -407,7 +407,7 @@ mod tests {
     fn insert_refuses_wrong_types_scalars_on_the_way_new_array_elements_and_non_finite_values() {
         let mut doc = doc();
         let cases = [
-            ("process.spray.standoff_m", toml::Value::String("far".into()), "value \"far\" is a string, but the base scenario has a float there"),
+            ("process.spray.standoff_m", toml::Value::String("far".into()), "value \"far\" is a string, but the scenario has a float there"),
             ("seed.x", toml::Value::Integer(1), "`seed` is an integer, not a table"),
             ("cameras.1.exposure_us", toml::Value::Integer(1), "`cameras` is an array, not a table"),
             ("scan.standoff_m", toml::Value::Float(f64::INFINITY), "inf is not a finite value"),

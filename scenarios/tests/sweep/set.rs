@@ -71,7 +71,7 @@ fn set_keys_the_scenario_refuses_fail_the_sweep_before_anything_is_written() {
     for (set, expected) in [
         ("scan.framez = 5", "unknown field `framez`"),
         ("scan.frames = 0", "`scan.frames`"),
-        ("scan.frames = 'many'", "value \"many\" is a string, but the base scenario has an integer there"),
+        ("scan.frames = 'many'", "value \"many\" is a string, but the scenario has an integer there"),
     ] {
         let dir = tempfile::tempdir().expect("temp dir");
         let out = dir.path().join("out");
