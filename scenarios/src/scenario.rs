@@ -691,23 +691,29 @@ impl Scenario {
     }
 
     /// Reads a scenario from an already parsed TOML table (e.g. with a sweep's values
-    /// substituted); `dir` resolves relative paths.
+    /// substituted); `dir` resolves relative paths. Errors name the key but no line: the
+    /// table is not a file the user could look the line up in.
     pub fn from_table(table: &toml::Table, origin: &str, dir: &Path) -> Result<Self, ScenarioError> {
-        let text = toml::to_string(table).map_err(|e| ScenarioError::Parse {
+        let parsed = toml::Value::Table(table.clone()).try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
             origin: origin.to_owned(),
-            message: e.to_string(),
-        })?;
-        Self::from_str(&text, origin, dir.to_owned())
+            message: e.message().to_owned(),
+        });
+        Self::validated(parsed?, origin, dir.to_owned())
     }
 
     fn from_str(text: &str, origin: &str, dir: PathBuf) -> Result<Self, ScenarioError> {
-        let mut s: Self = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let parsed = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             origin: origin.to_owned(),
             message: e.to_string(),
-        })?;
-        s.dir = dir;
-        s.validate(origin)?;
-        Ok(s)
+        });
+        Self::validated(parsed?, origin, dir)
+    }
+
+    /// `self` read from `dir`, checked.
+    fn validated(mut self, origin: &str, dir: PathBuf) -> Result<Self, ScenarioError> {
+        self.dir = dir;
+        self.validate(origin)?;
+        Ok(self)
     }
 
     /// The same experiment on another mould (the transfer panel).
