@@ -50,16 +50,6 @@ impl Override {
         let key = KeyPath::parse(key).map_err(|e| OverrideError::Syntax { text: format!("{key}={}", display_value(&value)), reason: e.to_string() })?;
         Ok(Self { key, value })
     }
-
-    /// The key path.
-    pub fn key(&self) -> &KeyPath {
-        &self.key
-    }
-
-    /// The value.
-    pub fn value(&self) -> &toml::Value {
-        &self.value
-    }
 }
 
 impl FromStr for Override {
@@ -109,12 +99,12 @@ mod tests {
 
     #[test]
     fn values_are_toml_and_bare_words_are_strings() {
-        assert_eq!(parse("scan.frames=10").value(), &toml::Value::Integer(10));
-        assert_eq!(parse("scan.overlap = 0.3").value(), &toml::Value::Float(0.3));
-        assert_eq!(parse("classifiers.enabled=false").value(), &toml::Value::Boolean(false));
-        assert_eq!(parse("mould.size_m=[1.0, 1]").value(), &toml::Value::Array(vec![1.0.into(), 1.into()]));
-        assert_eq!(parse("strategy.kind=naive").value(), &toml::Value::String("naive".into()));
-        assert_eq!(parse("strategy.kind=\"naive\"").value(), &toml::Value::String("naive".into()));
+        assert_eq!(parse("scan.frames=10").value, toml::Value::Integer(10));
+        assert_eq!(parse("scan.overlap = 0.3").value, toml::Value::Float(0.3));
+        assert_eq!(parse("classifiers.enabled=false").value, toml::Value::Boolean(false));
+        assert_eq!(parse("mould.size_m=[1.0, 1]").value, toml::Value::Array(vec![1.0.into(), 1.into()]));
+        assert_eq!(parse("strategy.kind=naive").value, toml::Value::String("naive".into()));
+        assert_eq!(parse("strategy.kind=\"naive\"").value, toml::Value::String("naive".into()));
         assert_eq!(parse("scan.frames=10").to_string(), "scan.frames = 10");
     }
 
