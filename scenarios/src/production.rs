@@ -67,14 +67,14 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
         let naive = scenario.naive_baseline();
         let dir = out_dir.join("naive");
         bar.set_message("naive baseline");
-        let panel = produce_panel(&naive, &mut station, &dir, &bar)?;
+        let panel = produce_panel(&naive, &mut station, &dir, &bar).context("producing the naive baseline's panel (strategy.compare_naive)")?;
         report.baseline = Some(report.absorb_panel(panel, &naive));
     }
     if let Some(transfer) = &scenario.transfer {
         let other = scenario.with_mould(transfer.mould.clone());
         let dir = out_dir.join("transfer");
         bar.set_message("transfer panel");
-        let panel = produce_panel(&other, &mut station, &dir, &bar)?;
+        let panel = produce_panel(&other, &mut station, &dir, &bar).context("producing the transfer panel ([transfer])")?;
         report.transfer = Some(report.absorb_panel(panel, &other));
     }
     bar.finish_and_clear();
