@@ -12,16 +12,24 @@ use crate::scenario::Scenario;
 use crate::sweep::{RunContext, ScenarioRunner};
 
 /// Runs `scenario` with its outputs in `out_dir` (created if missing): maps, clouds, the
-/// design exports and `report.json` (written atomically); with `rerun`, a Rerun recording.
+/// design exports and `report.json` (written atomically, last); with `rerun`, a Rerun
+/// recording. A `report.json` already in `out_dir` is removed first, so that a run that fails
+/// leaves no report, not an earlier run's that would read as its own.
 pub fn run_to_dir(scenario: &Scenario, out_dir: &Path, progress: bool, rerun: Option<&Path>) -> Result<Report> {
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating the output directory {}", out_dir.display()))?;
+    let path = out_dir.join("report.json");
+    match std::fs::remove_file(&path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(e).with_context(|| format!("removing the earlier run's {}", path.display()));
+        }
+        _ => {}
+    }
     let recording = rerun.map(Recording::create).transpose()?;
     let report = production::run(scenario, out_dir, &RunOptions { progress, recording: recording.as_ref() })?;
     if let Some(recording) = recording {
         recording.finish()?;
     }
     let json = serde_json::to_vec_pretty(&report).context("serialising the report")?;
-    let path = out_dir.join("report.json");
     gfs::io::write_atomic(&path, |w| std::io::Write::write_all(w, &json))?;
     Ok(report)
 }

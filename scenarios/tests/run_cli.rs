@@ -15,22 +15,27 @@ fn spraycell(args: &[&str], out: &Path) -> Output {
         .expect("run spraycell")
 }
 
+/// The quickstart cut down to a few seconds: a small panel, step I only, 2 frames a pose, no
+/// classifiers and no camera calibration.
+const SMALL: [&str; 6] = [
+    "mould.size_m=[0.3, 0.25]",
+    "strategy.steps=[\"I\"]",
+    "scan.frames=2",
+    "classifiers.enabled=false",
+    "commissioning.depth_compensation=false",
+    "commissioning.hand_eye=false",
+];
+
+/// `--set` arguments for every key of `set`.
+fn set_args<'a>(set: &[&'a str]) -> Vec<&'a str> {
+    set.iter().flat_map(|s| ["--set", *s]).collect()
+}
+
 #[test]
 fn set_keys_change_the_run_and_the_report_records_them() {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path().join("out");
-    // The quickstart cut down to a few seconds: a small panel, step I only, 2 frames a pose,
-    // no classifiers and no camera calibration.
-    let set = [
-        "mould.size_m=[0.3, 0.25]",
-        "strategy.steps=[\"I\"]",
-        "scan.frames=2",
-        "classifiers.enabled=false",
-        "commissioning.depth_compensation=false",
-        "commissioning.hand_eye=false",
-    ];
-    let args: Vec<&str> = set.iter().flat_map(|s| ["--set", s]).collect();
-    let output = spraycell(&args, &out);
+    let output = spraycell(&set_args(&SMALL), &out);
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
     assert!(stdout.starts_with("scenario quickstart (seed 7, mould.size_m = [0.3, 0.25], strategy.steps = [\"I\"], scan.frames = 2,"), "{stdout}");
@@ -72,4 +77,20 @@ fn a_bad_set_fails_naming_the_key_and_writes_nothing() {
         assert!(stderr.contains(expected), "{set}: {stderr}");
         assert!(!out.exists(), "{set}: an output directory was written");
     }
+}
+
+#[test]
+fn a_run_that_fails_leaves_no_report_not_even_an_earlier_one() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).expect("out");
+    std::fs::write(out.join("report.json"), "{\"scenario\": \"an earlier run\"}").expect("an earlier report");
+    // A panel beyond the arm's reach: the run fails when it plans the first raster.
+    let mut set = SMALL.to_vec();
+    set.push("mould.centre_m=[2.2, 0.0, 0.5]");
+    let output = spraycell(&set_args(&set), &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "the unreachable panel was produced");
+    assert!(stderr.contains("planning the step I raster") && stderr.contains("out of reach"), "{stderr}");
+    assert!(!out.join("report.json").exists(), "a report.json is left in {}", out.display());
 }
