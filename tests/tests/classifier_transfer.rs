@@ -58,11 +58,11 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
     // Trowelling: manual above both robotic panels (this reduced run: 0.912 > 0.765, 0.682;
     // seed 22: 0.918 > 0.680, 0.724; over the 12 seeds of `sweeps/transfer_reduced.toml`
     // manual is above robotic flat on every one, and 89.8 % against 73.4 % irregular on the
-    // mean), and the relief read as
-    // a defect by classifier IV too (desired recall 0.945 flat, 0.576 irregular; 0.80-0.97
-    // against 0.27-0.76 on each of the 6 full-size seeds). The irregular panel is 40 %
-    // undesired after IV (the trowel's blade does not reach the valleys), so its balanced
-    // accuracy gains on the undesired side what it loses on the sound side.
+    // mean), and the relief read as a defect by classifier IV too (desired recall 0.945
+    // flat, 0.576 irregular; 0.80-0.97 against 0.27-0.76 on each of the 6 full-size seeds).
+    // The irregular panel is 42 % undesired after IV here (33-43 % on the 6 full-size seeds:
+    // the trowel's blade does not reach the valleys), so its balanced accuracy gains on the
+    // undesired side what it loses on the sound side.
     let (manual, flat, irregular) = accuracies("IV");
     assert!(manual > flat && manual > irregular, "IV: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
     let (flat_sound, irregular_sound) = (desired_recall("IV", "robotic_flat"), desired_recall("IV", "robotic_irregular"));
