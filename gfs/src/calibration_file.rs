@@ -4,7 +4,7 @@
 //! ```json
 //! {
 //!   "format": "spraycell-gfs-calibration",
-//!   "version": 1,
+//!   "version": 2,
 //!   "kind": "hand_eye",            // or "depth", "reflectance", "deposition"
 //!   "camera_id": "cam0",           // null for "deposition"
 //!   "created_by": "gfs 0.1.0",
@@ -14,7 +14,10 @@
 //! ```
 //!
 //! A reader refuses another `format`, a newer `version` and a different `kind` than it
-//! asked for, naming the file.
+//! asked for, naming the file. Version 2 added the deposition relation's
+//! `line_spacing_m` (the test rasters' spacing, without which the relation cannot give the
+//! thickness of a raster of another spacing): a version-1 deposition file is refused with
+//! that reason; the other kinds are unchanged and read at either version.
 
 use std::path::{Path, PathBuf};
 
@@ -30,7 +33,7 @@ use crate::reflectance::ReflectanceCalibration;
 /// The `format` value of every calibration file.
 pub const FORMAT: &str = "spraycell-gfs-calibration";
 /// The current (and newest readable) version.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// Errors of reading or writing calibration files.
 #[derive(Debug, Error)]
@@ -60,6 +63,18 @@ pub enum CalibrationFileError {
         format: String,
         /// Its version.
         version: u32,
+    },
+    /// A version whose layout of this kind the reader no longer accepts.
+    #[error("calibration file {path}: a version-{version} {kind} file {reason}; fit it again with this gfs")]
+    Outdated {
+        /// The file.
+        path: PathBuf,
+        /// Its version.
+        version: u32,
+        /// Its kind.
+        kind: String,
+        /// What the old layout lacks.
+        reason: &'static str,
     },
     /// Another kind than requested.
     #[error("calibration file {path} holds a {found} calibration, but a {expected} calibration is needed")]
@@ -143,11 +158,20 @@ impl CalibrationFile {
         struct Envelope {
             format: String,
             version: u32,
+            kind: Option<String>,
         }
         let json = |e: serde_json::Error| CalibrationFileError::Json { path: path.to_owned(), message: e.to_string() };
         let envelope: Envelope = serde_json::from_str(&text).map_err(json)?;
         if envelope.format != FORMAT || envelope.version > VERSION || envelope.version == 0 {
             return Err(CalibrationFileError::Version { path: path.to_owned(), format: envelope.format, version: envelope.version });
+        }
+        if envelope.version < 2 && envelope.kind.as_deref() == Some("deposition") {
+            return Err(CalibrationFileError::Outdated {
+                path: path.to_owned(),
+                version: envelope.version,
+                kind: "deposition".to_owned(),
+                reason: "does not record the test rasters' line spacing",
+            });
         }
         serde_json::from_str(&text).map_err(json)
     }
@@ -309,10 +333,15 @@ mod tests {
         file.write(&path).expect("write");
         let back = CalibrationFile::read(&path).expect("read");
         assert_eq!(back, file);
-        let text = std::fs::read_to_string(&path).expect("read").replace("\"version\": 1", "\"version\": 2");
-        std::fs::write(&path, text).expect("write");
+        let written = std::fs::read_to_string(&path).expect("read");
+        std::fs::write(&path, written.replace("\"version\": 2", "\"version\": 3")).expect("write");
         let err = CalibrationFile::read(&path).expect_err("newer version");
-        assert!(err.to_string().contains("version 2"), "{err}");
+        assert!(err.to_string().contains("version 3"), "{err}");
+        // A version-1 deposition relation lacks the line spacing; a version-1 file of another
+        // kind is read as before.
+        std::fs::write(&path, written.replace("\"version\": 2", "\"version\": 1")).expect("write");
+        let err = CalibrationFile::read(&path).expect_err("version-1 deposition");
+        assert!(err.to_string().contains("dep.json") && err.to_string().contains("line spacing"), "{err}");
         std::fs::write(&path, "{\"format\": \"spraycell-gfs-calibration\", \"version\": 1, \"kind\": \"depth\"}").expect("write");
         let err = CalibrationFile::read(&path).expect_err("missing model");
         assert!(err.to_string().contains("dep.json"), "{err}");

@@ -656,7 +656,7 @@ mod tests {
     fn too_little_material_asks_to_spray_more_only_there_until_the_limit() {
         let config = WorkflowConfig { max_iterations: 2, ..WorkflowConfig::default() };
         let mut w = Workflow::new(config, 0.0).expect("valid");
-        let setting = NozzleSetting { speed_m_per_s: 0.4, standoff_m: 0.3, passes: 1, thickness_per_pass_m: 0.002 };
+        let setting = NozzleSetting { speed_m_per_s: 0.4, standoff_m: 0.3, passes: 1, line_spacing_m: 0.08, thickness_per_pass_m: 0.002 };
         let thin = thickness(
             ThicknessDecision::SprayMore,
             vec![Action::SprayMore { region: 0, missing_thickness_m: 0.002, setting }],
@@ -726,7 +726,7 @@ mod tests {
             vec![Action::SprayMore {
                 region: 0,
                 missing_thickness_m: 0.002,
-                setting: NozzleSetting { speed_m_per_s: 0.4, standoff_m: 0.3, passes: 1, thickness_per_pass_m: 0.002 },
+                setting: NozzleSetting { speed_m_per_s: 0.4, standoff_m: 0.3, passes: 1, line_spacing_m: 0.08, thickness_per_pass_m: 0.002 },
             }],
             vec![region(ThicknessClass::TooLittle, -0.004)],
             9.0,

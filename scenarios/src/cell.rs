@@ -104,13 +104,15 @@ impl SprayMask {
     }
 }
 
-/// How one working pass set is run: the tool's speed and stand-off.
+/// How one working pass set is run: the tool's speed, stand-off and raster line spacing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PassSetting {
     /// TCP speed, m/s.
     pub speed_m_per_s: f64,
     /// Stand-off of the TCP from the working surface, metres.
     pub standoff_m: f64,
+    /// Distance between the raster's lines, metres.
+    pub line_spacing_m: f64,
 }
 
 /// What working the part did.
@@ -349,18 +351,18 @@ impl Cell {
             ProductionStep::I | ProductionStep::III => PassSetting {
                 speed_m_per_s: p.spray.speed_m_per_s,
                 standoff_m: p.spray.standoff_m,
+                line_spacing_m: p.spray.line_spacing_m,
             },
-            ProductionStep::II => PassSetting { speed_m_per_s: p.compaction.speed_m_per_s, standoff_m: 0.0 },
-            ProductionStep::IV => PassSetting { speed_m_per_s: p.trowel.speed_m_per_s, standoff_m: 0.0 },
-        }
-    }
-
-    fn line_spacing_m(&self, step: ProductionStep) -> f64 {
-        let p = &self.scenario.process;
-        match step {
-            ProductionStep::I | ProductionStep::III => p.spray.line_spacing_m,
-            ProductionStep::II => p.compaction.line_spacing_m,
-            ProductionStep::IV => p.trowel.line_spacing_m,
+            ProductionStep::II => PassSetting {
+                speed_m_per_s: p.compaction.speed_m_per_s,
+                standoff_m: 0.0,
+                line_spacing_m: p.compaction.line_spacing_m,
+            },
+            ProductionStep::IV => PassSetting {
+                speed_m_per_s: p.trowel.speed_m_per_s,
+                standoff_m: 0.0,
+                line_spacing_m: p.trowel.line_spacing_m,
+            },
         }
     }
 
@@ -390,7 +392,7 @@ impl Cell {
             size_x_m: self.size_m[0],
             size_y_m: self.size_m[1] + 2.0 * overspray,
             standoff_m: setting.standoff_m,
-            line_spacing_m: self.line_spacing_m(step),
+            line_spacing_m: setting.line_spacing_m,
             run_up_m: self.run_up_m(step),
         };
         let region = area.map(|a| {

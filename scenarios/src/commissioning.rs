@@ -547,7 +547,7 @@ pub fn deposition_test_passes(scenario: &Scenario, seed: u64) -> Result<(Deposit
                     }
                 }
             }
-            passes.push(TestPass { speed_m_per_s: speed, standoff_m: standoff, thickness_m: sum / n.max(1) as f64 });
+            passes.push(TestPass { speed_m_per_s: speed, standoff_m: standoff, line_spacing_m: spacing, thickness_m: sum / n.max(1) as f64 });
         }
     }
     let relation = DepositionRelation::fit(&passes).context("fitting the deposition relation")?;

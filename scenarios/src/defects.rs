@@ -98,6 +98,7 @@ pub fn make(cell: &mut Cell, scenario: &Scenario, step: ProductionStep, planned:
             setting = PassSetting {
                 speed_m_per_s: 2.0 * setting.speed_m_per_s,
                 standoff_m: (setting.standoff_m * factor).min(0.95 * nozzle.max_standoff_m),
+                line_spacing_m: setting.line_spacing_m,
             };
         }
         Defect::OverRolled => process.compaction.roller.force_n *= factor,

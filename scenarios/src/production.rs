@@ -141,7 +141,7 @@ fn produce(
             Instruction::Rework { step, regions } => {
                 bar.set_message(format!("step {}: rework {} region(s)", step.name(), regions.len()));
                 for region in &regions {
-                    let outcome = rework(scenario, cell, station, step, region)?;
+                    let outcome = rework(cell, station, step, region)?;
                     record_work(step, &outcome, report);
                     if let Some(rec) = recording {
                         rec.log_work(cell, step, &outcome)?;
@@ -354,11 +354,16 @@ fn commission(
     } else {
         Vec::new()
     };
-    let nozzle = &scenario.process.spray.nozzle;
-    let limits = gfs::deposition::NozzleLimits {
-        standoff_nominal_m: scenario.process.spray.standoff_m.clamp(0.2, 0.5),
-        speed_max_m_per_s: nozzle.max_speed_m_per_s.min(0.5),
-        ..gfs::deposition::NozzleLimits::default()
+    let spray = &scenario.process.spray;
+    // Corrections at their own stand-off, on lines closer by its ratio to the full passes'
+    // (1 unless `correction_standoff_m` is set); the fastest speed rises by the inverse
+    // ratio, so that the thinnest correction sweeps as much area per second as a full pass.
+    let correction_ratio = spray.correction_standoff_m() / spray.standoff_m;
+    let limits = NozzleLimits {
+        standoff_nominal_m: spray.correction_standoff_m().clamp(0.2, 0.5),
+        speed_max_m_per_s: full_pass_speed_max_m_per_s(spray) / correction_ratio,
+        line_spacing_m: spray.correction_line_spacing_m(),
+        ..NozzleLimits::default()
     };
     let station = GfsStation {
         cameras,
@@ -374,9 +379,10 @@ fn commission(
             high_m: scenario.design.tolerance_high_m,
             target_m: Some(0.5 * scenario.design.tolerance_high_m.min(-scenario.design.tolerance_low_m).max(0.0)),
             min_region_area_m2: footprint,
-            // A correction's gun opens over its region grown by half a line spacing
-            // (`rework`), and the footprint spreads the spray a radius beyond that.
-            correction_reach_m: 0.5 * scenario.process.spray.line_spacing_m + (footprint / std::f64::consts::PI).sqrt(),
+            // A correction's gun opens over its region grown by half its line spacing
+            // (`rework`), and the footprint, which scales with the stand-off, spreads the
+            // spray a radius beyond that.
+            correction_reach_m: 0.5 * limits.line_spacing_m + correction_ratio * (footprint / std::f64::consts::PI).sqrt(),
             nozzle: limits,
         },
         deposition,
@@ -457,6 +463,8 @@ fn work_full(scenario: &Scenario, cell: &mut Cell, station: &GfsStation, step: P
         speed_min_m_per_s: default.speed_m_per_s,
         standoff_min_m: default.standoff_m,
         standoff_nominal_m: default.standoff_m,
+        speed_max_m_per_s: full_pass_speed_max_m_per_s(&scenario.process.spray),
+        line_spacing_m: default.line_spacing_m,
         // A whole layer takes many passes; the GFS's limit is for one correction.
         max_passes: 30,
         ..station.thickness.nozzle
@@ -468,7 +476,7 @@ fn work_full(scenario: &Scenario, cell: &mut Cell, station: &GfsStation, step: P
             step.name()
         )
     })?;
-    let setting = PassSetting { speed_m_per_s: s.speed_m_per_s, standoff_m: s.standoff_m };
+    let setting = PassSetting { speed_m_per_s: s.speed_m_per_s, standoff_m: s.standoff_m, line_spacing_m: s.line_spacing_m };
     let mut total = WorkOutcome::default();
     for _ in 0..s.passes {
         total = merge(total, cell.work(step, None, setting, None)?);
@@ -476,16 +484,30 @@ fn work_full(scenario: &Scenario, cell: &mut Cell, station: &GfsStation, step: P
     Ok(total)
 }
 
+/// The fastest a full spray pass may go: the nozzle's limit, at most 0.5 m/s (the GFS's
+/// assumed limit, `gfs::deposition::NozzleLimits::default`).
+fn full_pass_speed_max_m_per_s(spray: &crate::scenario::SprayProcess) -> f64 {
+    spray.nozzle.max_speed_m_per_s.min(0.5)
+}
+
 /// Works one region again: the GFS's nozzle setting for a thickness correction, a thin
-/// coat for a sprayed surface's defects, the default for the line tools. The raster covers the region's bounding box grown by half a line spacing;
-/// a spray correction opens the gun only over the region's cells grown by the same margin.
-fn rework(scenario: &Scenario, cell: &mut Cell, station: &GfsStation, step: ProductionStep, region: &WorkRegion) -> Result<WorkOutcome> {
-    let [lo, hi] = region.geometry.bounds_base_m;
-    let margin = 0.5 * match step {
-        ProductionStep::I | ProductionStep::III => scenario.process.spray.line_spacing_m,
-        ProductionStep::II => scenario.process.compaction.line_spacing_m,
-        ProductionStep::IV => scenario.process.trowel.line_spacing_m,
+/// coat for a sprayed surface's defects, the default for the line tools. The raster covers
+/// the region's bounding box grown by half its line spacing; a spray correction opens the
+/// gun only over the region's cells grown by the same margin.
+fn rework(cell: &mut Cell, station: &GfsStation, step: ProductionStep, region: &WorkRegion) -> Result<WorkOutcome> {
+    let setting = match (region.spray, step) {
+        (Some(s), _) => PassSetting { speed_m_per_s: s.speed_m_per_s, standoff_m: s.standoff_m, line_spacing_m: s.line_spacing_m },
+        // A surface correction: a spray step's undesired surface gets the thinnest coat the
+        // nozzle limits allow (fastest pass at the nominal stand-off, on the corrections'
+        // lines), which covers defects without overshooting; the line tools their default.
+        (None, ProductionStep::I | ProductionStep::III) => {
+            let nozzle = &station.thickness.nozzle;
+            PassSetting { speed_m_per_s: nozzle.speed_max_m_per_s, standoff_m: nozzle.standoff_nominal_m, line_spacing_m: nozzle.line_spacing_m }
+        }
+        (None, ProductionStep::II | ProductionStep::IV) => cell.default_setting(step),
     };
+    let [lo, hi] = region.geometry.bounds_base_m;
+    let margin = 0.5 * setting.line_spacing_m;
     let area = Area {
         min_x_m: lo[0] - margin,
         max_x_m: hi[0] + margin,
@@ -499,24 +521,11 @@ fn rework(scenario: &Scenario, cell: &mut Cell, station: &GfsStation, step: Prod
             let mask = SprayMask::new(points, grid.cell_size_m(), margin);
             let mut total = WorkOutcome::default();
             for _ in 0..s.passes {
-                let setting = PassSetting { speed_m_per_s: s.speed_m_per_s, standoff_m: s.standoff_m };
                 total = merge(total, cell.work(step, Some(area), setting, Some(&mask))?);
             }
             Ok(total)
         }
-        None => {
-            // A surface correction: the line tools at their default; a spray step's
-            // undesired surface gets the thinnest coat the nozzle limits allow (fastest
-            // pass at the nominal stand-off), which covers defects without overshooting.
-            let setting = match step {
-                ProductionStep::I | ProductionStep::III => PassSetting {
-                    speed_m_per_s: station.thickness.nozzle.speed_max_m_per_s,
-                    standoff_m: station.thickness.nozzle.standoff_nominal_m,
-                },
-                ProductionStep::II | ProductionStep::IV => cell.default_setting(step),
-            };
-            cell.work(step, Some(area), setting, None)
-        }
+        None => cell.work(step, Some(area), setting, None),
     }
 }
 

@@ -292,6 +292,13 @@ pub struct SprayProcess {
     pub standoff_m: f64,
     /// Distance between raster lines, metres.
     pub line_spacing_m: f64,
+    /// Stand-off of the GFS's corrective sprays, metres (default: `standoff_m`). The
+    /// footprint narrows with the stand-off (a cone), so a closer correction puts less of
+    /// its material on the sound surface around a thin patch; its raster lines are closer
+    /// by the same ratio (neighbouring footprints overlap as on a full pass) and the GFS may
+    /// drive it faster by the inverse ratio (the same area per second as a full pass at the
+    /// fastest speed). See [`SprayProcess::correction_line_spacing_m`].
+    pub correction_standoff_m: Option<f64>,
     /// The nozzle and its delivery.
     pub nozzle: sim::deposition::NozzleConfig,
 }
@@ -303,8 +310,22 @@ impl Default for SprayProcess {
             speed_m_per_s: 0.3,
             standoff_m: 0.4,
             line_spacing_m: 0.08,
+            correction_standoff_m: None,
             nozzle: sim::deposition::NozzleConfig::default(),
         }
+    }
+}
+
+impl SprayProcess {
+    /// Stand-off of a corrective spray, metres.
+    pub fn correction_standoff_m(&self) -> f64 {
+        self.correction_standoff_m.unwrap_or(self.standoff_m)
+    }
+
+    /// Line spacing of a corrective spray's raster: the full passes' spacing scaled with
+    /// the stand-off, metres.
+    pub fn correction_line_spacing_m(&self) -> f64 {
+        self.line_spacing_m * self.correction_standoff_m() / self.standoff_m
     }
 }
 
@@ -782,6 +803,12 @@ impl Scenario {
         range("process.spray.speed_m_per_s", p.spray.speed_m_per_s, 0.01, p.spray.nozzle.max_speed_m_per_s)?;
         range("process.spray.standoff_m", p.spray.standoff_m, p.spray.nozzle.min_standoff_m, p.spray.nozzle.max_standoff_m)?;
         range("process.spray.line_spacing_m", p.spray.line_spacing_m, 0.005, 0.5)?;
+        if let Some(d) = p.spray.correction_standoff_m {
+            // Within the GFS's nozzle limits (`gfs::deposition::NozzleLimits`: 0.2-0.5 m)
+            // and the nozzle's own.
+            let (lo, hi) = (p.spray.nozzle.min_standoff_m.max(0.2), p.spray.nozzle.max_standoff_m.min(0.5));
+            range("process.spray.correction_standoff_m", d, lo, hi)?;
+        }
         range("process.compaction.speed_m_per_s", p.compaction.speed_m_per_s, 0.01, 2.0)?;
         range("process.compaction.line_spacing_m", p.compaction.line_spacing_m, 0.005, 0.5)?;
         range("process.trowel.speed_m_per_s", p.trowel.speed_m_per_s, 0.01, 2.0)?;
@@ -903,6 +930,7 @@ mod tests {
         for (table, line, key) in [
             ("[design]", "normal_smoothing_m = -0.01", "design.normal_smoothing_m"),
             ("[strategy]", "first_pass_aim = 3.0", "strategy.first_pass_aim"),
+            ("[process.spray]", "correction_standoff_m = 0.15", "process.spray.correction_standoff_m"),
         ] {
             let bad = QUICKSTART.replace(table, &format!("{table}\n{line}"));
             let err = Scenario::from_str(&bad, "x.toml", PathBuf::new()).expect_err(key);

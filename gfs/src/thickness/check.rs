@@ -328,7 +328,7 @@ fn check(
             ThicknessClass::OffDesign => {}
         }
     }
-    let thinnest = deposition.thickness_m(config.nozzle.speed_max_m_per_s, config.nozzle.standoff_max_m);
+    let thinnest = deposition.thickness_m(config.nozzle.speed_max_m_per_s, config.nozzle.standoff_max_m, config.nozzle.line_spacing_m);
     let regions = regions(grid, &classes, &value_m, config, target, thinnest);
     let mut actions = Vec::new();
     for (index, r) in regions.iter().enumerate().filter(|(_, r)| r.actionable) {
@@ -557,7 +557,7 @@ mod tests {
             let region = report.regions.iter().find(|r| r.class == ThicknessClass::TooLittle).expect("the deficit").clone();
             let deposited = report.actions.iter().find_map(|a| match a {
                 Action::SprayMore { setting, .. } => {
-                    Some(relation.thickness_m(setting.speed_m_per_s, setting.standoff_m) * f64::from(setting.passes))
+                    Some(relation.thickness_m(setting.speed_m_per_s, setting.standoff_m, setting.line_spacing_m) * f64::from(setting.passes))
                 }
                 _ => None,
             });

@@ -220,10 +220,10 @@ fn distance_matches_the_analytic_distance_to_a_cube() {
 fn calibrate_deposition_writes_a_file_thickness_reads() {
     let dir = tempfile::tempdir().expect("tempdir");
     let csv = dir.path().join("passes.csv");
-    let mut text = String::from("speed_m_per_s,standoff_m,thickness_m\n");
+    let mut text = String::from("speed_m_per_s,standoff_m,line_spacing_m,thickness_m\n");
     for v in [0.1, 0.2, 0.3] {
         for s in [0.25, 0.35] {
-            text += &format!("{v},{s},{}\n", 8e-5 / (v * s));
+            text += &format!("{v},{s},0.08,{}\n", 8e-5 / (v * s));
         }
     }
     std::fs::write(&csv, text).expect("write");
@@ -232,7 +232,7 @@ fn calibrate_deposition_writes_a_file_thickness_reads() {
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
     let file = CalibrationFile::read(&out).expect("read");
     let Calibration::Deposition(d) = file.calibration else { panic!("wrong kind") };
-    assert!((d.k - 8e-5).abs() < 1e-9 && (d.standoff_exponent - 1.0).abs() < 1e-6);
+    assert!((d.k - 8e-5).abs() < 1e-9 && (d.standoff_exponent - 1.0).abs() < 1e-6 && d.line_spacing_m == 0.08);
     std::fs::write(&csv, "speed,standoff\n0.1,0.2\n").expect("write");
     let bad = gfs().args(["calibrate", "deposition", "--passes"]).arg(&csv).arg("--out").arg(dir.path().join("x.json")).output().expect("run");
     assert!(!bad.status.success());

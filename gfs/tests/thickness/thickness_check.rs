@@ -32,7 +32,7 @@ fn deficit_and_excess_become_spray_and_stop_actions() {
     });
     let (missing, setting) = spray.expect("a spray-more action for the deficit");
     assert!((missing - 0.004).abs() < 0.3e-3, "missing {missing}");
-    let deposited = relation.thickness_m(setting.speed_m_per_s, setting.standoff_m) * f64::from(setting.passes);
+    let deposited = relation.thickness_m(setting.speed_m_per_s, setting.standoff_m, setting.line_spacing_m) * f64::from(setting.passes);
     // The correction lifts the region's least deficient part to the target: no overshoot.
     assert!((deposited - (report.target_m - region.near_value_m)).abs() < 1e-9);
     assert!(deposited <= missing + 1e-9 && deposited > 0.0, "deposited {deposited}, missing {missing}");

@@ -30,8 +30,8 @@ pub enum Command {
     Reflectance(ReflectanceArgs),
     /// Hand–eye transform from robot poses and target observations.
     HandEye(HandEyeArgs),
-    /// Nozzle deposition relation from a CSV of test passes with the header
-    /// `speed_m_per_s,standoff_m,thickness_m`.
+    /// Nozzle deposition relation from a CSV of test rasters with the header
+    /// `speed_m_per_s,standoff_m,line_spacing_m,thickness_m` (the raster's mean thickness).
     Deposition(DepositionArgs),
 }
 
@@ -328,10 +328,10 @@ fn deposition(args: DepositionArgs) -> anyhow::Result<()> {
     let header: Vec<&str> = lines.next().map(|(_, l)| l.split(',').map(str::trim).collect()).unwrap_or_default();
     let column = |name: &str| {
         header.iter().position(|h| *h == name).with_context(|| {
-            format!("{}: header must name speed_m_per_s, standoff_m and thickness_m (missing {name})", args.passes.display())
+            format!("{}: header must name speed_m_per_s, standoff_m, line_spacing_m and thickness_m (missing {name})", args.passes.display())
         })
     };
-    let (cs, co, ct) = (column("speed_m_per_s")?, column("standoff_m")?, column("thickness_m")?);
+    let (cs, co, cl, ct) = (column("speed_m_per_s")?, column("standoff_m")?, column("line_spacing_m")?, column("thickness_m")?);
     let mut passes = Vec::new();
     for (n, line) in lines {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -339,12 +339,17 @@ fn deposition(args: DepositionArgs) -> anyhow::Result<()> {
             let f = fields.get(c).with_context(|| format!("{} line {}: too few columns", args.passes.display(), n + 1))?;
             f.parse().with_context(|| format!("{} line {}: {f:?} is not a number", args.passes.display(), n + 1))
         };
-        passes.push(TestPass { speed_m_per_s: value(cs)?, standoff_m: value(co)?, thickness_m: value(ct)? });
+        passes.push(TestPass { speed_m_per_s: value(cs)?, standoff_m: value(co)?, line_spacing_m: value(cl)?, thickness_m: value(ct)? });
     }
     let relation = DepositionRelation::fit(&passes)?;
     println!(
-        "deposition: thickness = {:.4e} / (speed^{:.3} standoff^{:.3}), {} passes, rms log residual {:.4}",
-        relation.k, relation.speed_exponent, relation.standoff_exponent, relation.passes, relation.rms_log_residual
+        "deposition: thickness = {:.4e} / (speed^{:.3} standoff^{:.3}) on lines {:.1} mm apart, {} passes, rms log residual {:.4}",
+        relation.k,
+        relation.speed_exponent,
+        relation.standoff_exponent,
+        relation.line_spacing_m * 1e3,
+        relation.passes,
+        relation.rms_log_residual
     );
     let report = serde_json::json!({ "passes": relation.passes, "rms_log_residual": relation.rms_log_residual });
     CalibrationFile::new(None, Calibration::Deposition(relation), report).write(&args.out)?;
