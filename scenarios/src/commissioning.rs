@@ -800,6 +800,22 @@ mod tests {
     }
 
     #[test]
+    fn the_fitted_relation_predicts_the_simulated_deposit_on_half_the_line_spacing() {
+        // The GFS's mass conservation against the simulator's spray: fitted on the
+        // scenario's 80 mm test rasters, the relation gives the thickness of 40 mm ones.
+        let mut scenario = Scenario::quickstart().expect("quickstart");
+        let (relation, _) = deposition_test_passes(&scenario, 3).expect("80 mm rasters");
+        scenario.process.spray.line_spacing_m = 0.04;
+        let (_, narrow) = deposition_test_passes(&scenario, 3).expect("40 mm rasters");
+        let ratios: Vec<f64> =
+            narrow.iter().map(|p| p.thickness_m / relation.thickness_m(p.speed_m_per_s, p.standoff_m, p.line_spacing_m)).collect();
+        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        // Measured: 0.94-1.08 per raster (pump pulsation, lumps), 0.990 on average.
+        assert!((mean - 1.0).abs() < 0.03, "{ratios:?}");
+        assert!(ratios.iter().all(|r| (r - 1.0).abs() < 0.1), "{ratios:?}");
+    }
+
+    #[test]
     fn rail_planes_and_mount_errors_convert() {
         let tilt: f64 = 0.3;
         let towards = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -tilt) * -Vector3::z();
