@@ -115,6 +115,13 @@ pub struct PassSetting {
     pub line_spacing_m: f64,
 }
 
+impl From<gfs::deposition::NozzleSetting> for PassSetting {
+    /// The GFS's nozzle setting, each of its passes.
+    fn from(s: gfs::deposition::NozzleSetting) -> Self {
+        Self { speed_m_per_s: s.speed_m_per_s, standoff_m: s.standoff_m, line_spacing_m: s.line_spacing_m }
+    }
+}
+
 /// What working the part did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WorkOutcome {

@@ -361,7 +361,7 @@ fn commission(
     let correction_ratio = spray.correction_standoff_m() / spray.standoff_m;
     let limits = NozzleLimits {
         standoff_nominal_m: spray.correction_standoff_m().clamp(0.2, 0.5),
-        speed_max_m_per_s: full_pass_speed_max_m_per_s(spray) / correction_ratio,
+        speed_max_m_per_s: (full_pass_speed_max_m_per_s(spray) / correction_ratio).min(spray.nozzle.max_speed_m_per_s),
         line_spacing_m: spray.correction_line_spacing_m(),
         ..NozzleLimits::default()
     };
@@ -476,7 +476,7 @@ fn work_full(scenario: &Scenario, cell: &mut Cell, station: &GfsStation, step: P
             step.name()
         )
     })?;
-    let setting = PassSetting { speed_m_per_s: s.speed_m_per_s, standoff_m: s.standoff_m, line_spacing_m: s.line_spacing_m };
+    let setting = PassSetting::from(s);
     let mut total = WorkOutcome::default();
     for _ in 0..s.passes {
         total = merge(total, cell.work(step, None, setting, None)?);
@@ -496,7 +496,7 @@ fn full_pass_speed_max_m_per_s(spray: &crate::scenario::SprayProcess) -> f64 {
 /// gun only over the region's cells grown by the same margin.
 fn rework(cell: &mut Cell, station: &GfsStation, step: ProductionStep, region: &WorkRegion) -> Result<WorkOutcome> {
     let setting = match (region.spray, step) {
-        (Some(s), _) => PassSetting { speed_m_per_s: s.speed_m_per_s, standoff_m: s.standoff_m, line_spacing_m: s.line_spacing_m },
+        (Some(s), _) => PassSetting::from(s),
         // A surface correction: a spray step's undesired surface gets the thinnest coat the
         // nozzle limits allow (fastest pass at the nominal stand-off, on the corrections'
         // lines), which covers defects without overshooting; the line tools their default.
