@@ -173,7 +173,11 @@ impl CalibrationFile {
                 reason: "does not record the test rasters' line spacing",
             });
         }
-        serde_json::from_str(&text).map_err(json)
+        let file: Self = serde_json::from_str(&text).map_err(json)?;
+        if let Calibration::Deposition(d) = &file.calibration {
+            d.validate().map_err(|e| CalibrationFileError::Json { path: path.to_owned(), message: e.to_string() })?;
+        }
+        Ok(file)
     }
 
     /// Writes atomically (pretty-printed JSON).
@@ -342,6 +346,9 @@ mod tests {
         std::fs::write(&path, written.replace("\"version\": 2", "\"version\": 1")).expect("write");
         let err = CalibrationFile::read(&path).expect_err("version-1 deposition");
         assert!(err.to_string().contains("dep.json") && err.to_string().contains("line spacing"), "{err}");
+        std::fs::write(&path, written.replace("\"line_spacing_m\": 0.08", "\"line_spacing_m\": 0.0")).expect("write");
+        let err = CalibrationFile::read(&path).expect_err("zero line spacing");
+        assert!(err.to_string().contains("dep.json") && err.to_string().contains("line_spacing_m = 0"), "{err}");
         std::fs::write(&path, "{\"format\": \"spraycell-gfs-calibration\", \"version\": 1, \"kind\": \"depth\"}").expect("write");
         let err = CalibrationFile::read(&path).expect_err("missing model");
         assert!(err.to_string().contains("dep.json"), "{err}");

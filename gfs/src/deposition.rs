@@ -5,10 +5,11 @@
 //! experimentally from test passes. This module fits the power law
 //!
 //! ```text
-//! thickness_m = k / (speed_m_per_s^q * standoff_m^p) * (s_fit / line_spacing_m)
+//! thickness_m = k / (speed_m_per_s^q * standoff_m^p) * (s_fit / s)
 //! ```
 //!
-//! by least squares on logarithms, from a table of test rasters at line spacing `s_fit`.
+//! for a raster of lines `s` apart, by least squares on logarithms, from a table of test
+//! rasters at line spacing `s_fit` ([`DepositionRelation::line_spacing_m`]).
 //! The form follows from mass conservation: a nozzle delivering a volume flow `Q` (less
 //! rebound `R`) moved at speed `v` leaves `Q (1 - R) / v` of material per metre of path, and
 //! a raster of lines `s` apart spreads it over `s`: `h = Q (1 - R) / (v s)`, so `q = 1` and
@@ -46,6 +47,16 @@ pub enum DepositionError {
     BadLimits {
         /// What is wrong.
         reason: String,
+    },
+    /// A relation (read from a file) has a value out of range.
+    #[error("deposition relation: {name} = {value} is invalid ({expected})")]
+    BadRelation {
+        /// Field name.
+        name: &'static str,
+        /// The value.
+        value: f64,
+        /// The valid range.
+        expected: &'static str,
     },
 }
 
@@ -259,6 +270,22 @@ impl DepositionRelation {
         let rms = (rows.iter().map(|(a, b)| (a.dot(&x) - b).powi(2)).sum::<f64>() / rows.len() as f64).sqrt();
         let (k, q, p) = if vary_speed { (x[0].exp(), x[1], x[2]) } else { (x[0].exp(), 1.0, x[1]) };
         Ok(DepositionRelation { k, speed_exponent: q, standoff_exponent: p, line_spacing_m, rms_log_residual: rms, passes: passes.len() })
+    }
+
+    /// Checks that the relation gives finite positive thicknesses: `k` and the line spacing
+    /// finite and > 0, the exponents finite.
+    pub fn validate(&self) -> Result<(), DepositionError> {
+        for (name, value) in [("k", self.k), ("line_spacing_m", self.line_spacing_m)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(DepositionError::BadRelation { name, value, expected: "finite and > 0" });
+            }
+        }
+        for (name, value) in [("speed_exponent", self.speed_exponent), ("standoff_exponent", self.standoff_exponent)] {
+            if !value.is_finite() {
+                return Err(DepositionError::BadRelation { name, value, expected: "finite" });
+            }
+        }
+        Ok(())
     }
 
     /// Mean thickness one raster pass deposits at `speed_m_per_s`, `standoff_m` and lines
