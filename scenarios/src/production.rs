@@ -358,7 +358,7 @@ fn commission(
     // Corrections at their own stand-off, on lines closer by its ratio to the full passes'
     // (1 unless `correction_standoff_m` is set); the fastest speed rises by the inverse
     // ratio, so that the thinnest correction sweeps as much area per second as a full pass.
-    let correction_ratio = spray.correction_standoff_m() / spray.standoff_m;
+    let correction_ratio = spray.correction_scale();
     let limits = NozzleLimits {
         standoff_nominal_m: spray.correction_standoff_m().clamp(0.2, 0.5),
         speed_max_m_per_s: (full_pass_speed_max_m_per_s(spray) / correction_ratio).min(spray.nozzle.max_speed_m_per_s),

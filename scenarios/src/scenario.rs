@@ -322,10 +322,16 @@ impl SprayProcess {
         self.correction_standoff_m.unwrap_or(self.standoff_m)
     }
 
+    /// A corrective spray's stand-off over the full passes' (exactly 1 unless
+    /// `correction_standoff_m` is set): the scale of its footprint and of its line spacing.
+    pub fn correction_scale(&self) -> f64 {
+        self.correction_standoff_m() / self.standoff_m
+    }
+
     /// Line spacing of a corrective spray's raster: the full passes' spacing scaled with
     /// the stand-off, metres.
     pub fn correction_line_spacing_m(&self) -> f64 {
-        self.line_spacing_m * self.correction_standoff_m() / self.standoff_m
+        self.line_spacing_m * self.correction_scale()
     }
 }
 
