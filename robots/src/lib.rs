@@ -40,7 +40,7 @@ pub use error_model::{PoseErrorModel, PoseErrorSpec};
 pub use geometry::{Geometry, Shape};
 pub use motion::{MotionError, MotionLimits, SegmentRole, SpeedWarning, Trajectory, TrajectoryBuilder, TrajectorySample};
 pub use opw::{Branch, IkSolution, OpwError, OpwKinematics, OpwParameters};
-pub use path::{PatchRegion, RasterPath, RasterSpec, plan_raster, raster};
+pub use path::{Pass, PatchRegion, RasterPath, RasterSpec, follow_surface, plan_raster, raster};
 pub use robot::{IRB4600_60_205_URDF, Robot, RobotError, TOOL0};
 pub use tool::{Camera, CameraRig, Tool};
 pub use urdf::{MissingMeshes, UrdfError, UrdfOptions};

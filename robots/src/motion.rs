@@ -15,6 +15,10 @@
 //!   requested one unless a joint would exceed its velocity limit somewhere on the path
 //!   (with a 2 % margin for the grid), in which case the whole move runs slower and a
 //!   [`SpeedWarning`] records the achieved speed and the limiting joint.
+//! - Path moves ([`TrajectoryBuilder::path_move`]) are linear moves through several
+//!   waypoints under one profile, the path parameter shared out by the length travelled by a
+//!   chosen point on the TCP's z axis (where a spray jet lands), whose speed is the requested
+//!   one: a pass bent onto a relief keeps its speed on the surface.
 //!
 //! # Acceleration model (an assumption: ABB does not publish axis accelerations)
 //! Each joint may accelerate at `velocity limit / joint_ramp_time_s`, the TCP at
@@ -219,29 +223,30 @@ impl Profile {
     }
 }
 
-/// Straight TCP path: linear position, shortest-rotation orientation.
+/// One straight piece of a Cartesian path: linear position, shortest-rotation orientation,
+/// over the path parameters `[s0, s1]`.
 #[derive(Clone, Debug, PartialEq)]
-struct LinearPath {
+struct Piece {
     from_tcp: Isometry3<f64>,
     to_tcp: Isometry3<f64>,
     rotation_axis: Option<Unit<Vector3<f64>>>,
     rotation_angle: f64,
-    /// Joints on a uniform grid of s (grid.len() >= 2).
-    grid: Vec<[f64; 6]>,
-    branch: Branch,
+    s0: f64,
+    s1: f64,
 }
 
-impl LinearPath {
-    fn new(from_tcp: Isometry3<f64>, to_tcp: Isometry3<f64>, branch: Branch) -> Self {
+impl Piece {
+    fn new(from_tcp: Isometry3<f64>, to_tcp: Isometry3<f64>) -> Self {
         let delta = from_tcp.rotation.inverse() * to_tcp.rotation;
         let (rotation_axis, rotation_angle) = delta.axis_angle().map_or((None, 0.0), |(a, angle)| (Some(a), angle));
-        Self { from_tcp, to_tcp, rotation_axis, rotation_angle, grid: Vec::new(), branch }
+        Self { from_tcp, to_tcp, rotation_axis, rotation_angle, s0: 0.0, s1: 1.0 }
     }
 
-    fn tcp_at(&self, s: f64) -> Isometry3<f64> {
-        let position = self.from_tcp.translation.vector.lerp(&self.to_tcp.translation.vector, s);
+    /// The pose at fraction `u` of the piece.
+    fn tcp_at(&self, u: f64) -> Isometry3<f64> {
+        let position = self.from_tcp.translation.vector.lerp(&self.to_tcp.translation.vector, u);
         let rotation = match self.rotation_axis {
-            Some(axis) => self.from_tcp.rotation * UnitQuaternion::from_axis_angle(&axis, s * self.rotation_angle),
+            Some(axis) => self.from_tcp.rotation * UnitQuaternion::from_axis_angle(&axis, u * self.rotation_angle),
             None => self.from_tcp.rotation,
         };
         Isometry3::from_parts(Translation3::from(position), rotation)
@@ -249,6 +254,66 @@ impl LinearPath {
 
     fn length_m(&self) -> f64 {
         (self.to_tcp.translation.vector - self.from_tcp.translation.vector).norm()
+    }
+}
+
+/// TCP path of a linear move: straight pieces through its waypoints (one piece for a single
+/// target), the path parameter shared out by the length of the path of its speed point (by
+/// rotation where that path has no length).
+#[derive(Clone, Debug, PartialEq)]
+struct LinearPath {
+    pieces: Vec<Piece>,
+    /// Length of the path of the point whose speed the move's speed is, metres.
+    speed_length_m: f64,
+    /// Joints on a uniform grid of s (grid.len() >= 2).
+    grid: Vec<[f64; 6]>,
+    branch: Branch,
+}
+
+impl LinearPath {
+    /// The path from `from_tcp` through `waypoints` (at least one); its speed point lies
+    /// `speed_point_m` along the TCP's z axis.
+    fn new(from_tcp: Isometry3<f64>, waypoints: &[Isometry3<f64>], speed_point_m: f64, branch: Branch) -> Self {
+        let mut pieces: Vec<Piece> = Vec::with_capacity(waypoints.len());
+        let mut previous = from_tcp;
+        for w in waypoints {
+            pieces.push(Piece::new(previous, *w));
+            previous = *w;
+        }
+        let point = |pose: &Isometry3<f64>| pose.translation.vector + pose.rotation * Vector3::z() * speed_point_m;
+        let lengths: Vec<f64> = if speed_point_m == 0.0 {
+            pieces.iter().map(Piece::length_m).collect()
+        } else {
+            pieces.iter().map(|p| (point(&p.to_tcp) - point(&p.from_tcp)).norm()).collect()
+        };
+        let speed_length_m = lengths.iter().sum::<f64>();
+        if pieces.len() > 1 {
+            let weights = if speed_length_m > 0.0 { lengths } else { pieces.iter().map(|p| p.rotation_angle).collect() };
+            let total: f64 = weights.iter().sum();
+            let mut s = 0.0;
+            let count = pieces.len();
+            for (i, (piece, w)) in pieces.iter_mut().zip(&weights).enumerate() {
+                piece.s0 = s;
+                s = if i + 1 == count { 1.0 } else if total > 0.0 { s + w / total } else { (i + 1) as f64 / count as f64 };
+                piece.s1 = s;
+            }
+        }
+        Self { pieces, speed_length_m, grid: Vec::new(), branch }
+    }
+
+    fn tcp_at(&self, s: f64) -> Isometry3<f64> {
+        let k = self.pieces.partition_point(|p| p.s1 < s).min(self.pieces.len() - 1);
+        let p = &self.pieces[k];
+        let u = if p.s1 > p.s0 { ((s - p.s0) / (p.s1 - p.s0)).clamp(0.0, 1.0) } else { 1.0 };
+        p.tcp_at(u)
+    }
+
+    fn length_m(&self) -> f64 {
+        self.pieces.iter().map(Piece::length_m).sum()
+    }
+
+    fn rotation_angle(&self) -> f64 {
+        self.pieces.iter().map(|p| p.rotation_angle).sum()
     }
 
     /// Joints interpolated on the grid at s (the IK seed for samples between grid points).
@@ -381,12 +446,29 @@ impl TrajectoryBuilder {
     /// Moves the TCP on a straight line to `base_from_tcp` at `speed_m_per_s` (see the module
     /// docs). A move to the current pose adds nothing.
     pub fn linear_move(&mut self, base_from_tcp: &Isometry3<f64>, speed_m_per_s: f64, role: SegmentRole) -> Result<&mut Self, MotionError> {
+        self.path_move(std::slice::from_ref(base_from_tcp), speed_m_per_s, 0.0, role)
+    }
+
+    /// Moves the TCP through `waypoints` on straight lines between them as one move: at
+    /// rest only at its start and its end (a controller's linear moves blended through their
+    /// waypoints; the direction changes at a waypoint without a blend radius, so the
+    /// waypoints should be close and the turns small, as on a path that follows a smooth
+    /// surface). `speed_m_per_s` is the speed of the point `speed_point_m` along the TCP's z
+    /// axis (0: the TCP itself; a spray nozzle's stand-off: where its jet lands, which on a
+    /// curved path moves at another speed than the nozzle). Otherwise as
+    /// [`Self::linear_move`].
+    pub fn path_move(&mut self, waypoints: &[Isometry3<f64>], speed_m_per_s: f64, speed_point_m: f64, role: SegmentRole) -> Result<&mut Self, MotionError> {
         check_range("speed_m_per_s", speed_m_per_s, "finite and > 0", |v| v > 0.0)?;
+        check_range("speed_point_m", speed_point_m, "finite", f64::is_finite)?;
+        if waypoints.is_empty() {
+            return Ok(self);
+        }
         let segment = self.segments.len();
         let branch = self.robot.branch(&self.current);
-        let mut path = LinearPath::new(self.current_tcp(), *base_from_tcp, branch);
+        let mut path = LinearPath::new(self.current_tcp(), waypoints, speed_point_m, branch);
+        let speed_length_m = path.speed_length_m;
         let length_m = path.length_m();
-        let intervals = ((length_m / GRID_STEP_M).ceil().max((path.rotation_angle / GRID_STEP_RAD).ceil()).max(1.0)) as usize;
+        let intervals = ((length_m / GRID_STEP_M).ceil().max((path.rotation_angle() / GRID_STEP_RAD).ceil()).max(1.0)) as usize;
         let tcp_from_tool0 = self.tool.tool0_from_tcp.inverse();
         let names = self.robot.chain().joints();
         let mut grid = Vec::with_capacity(intervals + 1);
@@ -443,14 +525,14 @@ impl TrajectoryBuilder {
                 accel = accel.min(velocity / self.limits.joint_ramp_time_s / max_dq_ds[j]);
             }
         }
-        let rate_tcp = if length_m > 0.0 { speed_m_per_s / length_m } else { f64::INFINITY };
+        let rate_tcp = if speed_length_m > 0.0 { speed_m_per_s / speed_length_m } else { f64::INFINITY };
         let rate = rate_tcp.min(rate_joint);
         if !rate.is_finite() {
             return Ok(self);
         }
         let profile = Profile::new(rate, accel);
-        if length_m > 0.0 {
-            let achieved = profile.rate * length_m;
+        if speed_length_m > 0.0 {
+            let achieved = profile.rate * speed_length_m;
             if achieved < speed_m_per_s * (1.0 - 1e-9) {
                 let cause = if profile.rate < rate {
                     SpeedLimitCause::Acceleration

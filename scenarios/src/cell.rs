@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use robots::{
     CameraRig, CollisionModel, MotionLimits, Obstacles, PatchRegion, PoseErrorModel, PoseErrorSpec, RasterSpec,
-    Robot, SegmentRole, Tool, Trajectory, TrajectoryBuilder, plan_raster, raster,
+    Robot, SegmentRole, Tool, Trajectory, TrajectoryBuilder, follow_surface, plan_raster, raster,
 };
 use sim::material::{Layer, MaterialState};
 use sim::tof::{Acquisition, CameraMeta, Material, Rig, Scene, SceneObject, Shape, ThermalState};
@@ -33,6 +33,9 @@ const TOOL_SAMPLE_S: f64 = 0.02;
 
 /// Distance above the first pass from which the tool approaches, metres.
 const APPROACH_M: f64 = 0.1;
+/// Spacing of the poses of a pass that follows the relief, metres: a tenth of the spray
+/// footprint's width at 0.4 m, fine against the relief smoothed to that width.
+const FOLLOW_STEP_M: f64 = 0.01;
 
 /// Frame rate of the ToF cameras (Helios2: 30 fps; the study averages 30 frames in 1 s).
 const CAMERA_FPS: f64 = 30.0;
@@ -86,12 +89,15 @@ impl SprayMask {
         self.cells.contains(&((x / self.cell_m).round() as i64, (y / self.cell_m).round() as i64))
     }
 
-    /// The runs of consecutive poses of a pass over the mask (at least two poses each).
-    fn runs(&self, poses: &[TimedPose]) -> Vec<Vec<TimedPose>> {
+    /// The runs of consecutive poses of a pass whose working point lies over the mask (the
+    /// point `landing_m` along the working axis: the nozzle itself for a raster over the
+    /// plane, where the jet lands below it; where the jet lands for one bent onto the relief,
+    /// [`robots::RasterPath::speed_point_m`]), at least two poses each.
+    fn runs(&self, poses: &[TimedPose], landing_m: f64) -> Vec<Vec<TimedPose>> {
         let mut runs = Vec::new();
         let mut run: Vec<TimedPose> = Vec::new();
         for pose in poses {
-            let t = pose.world_from_tcp.translation.vector;
+            let t = pose.position() + pose.working_axis() * landing_m;
             if self.contains(t.x, t.y) {
                 run.push(*pose);
             } else if !run.is_empty() {
@@ -131,6 +137,9 @@ pub struct WorkOutcome {
     pub sprayed_kg: f64,
     /// Material that stayed on the part, kg.
     pub deposited_kg: f64,
+    /// Material that bounced off the surface, kg (the rest of what did not stay went past
+    /// the part's edges).
+    pub rebound_kg: f64,
     /// Share of the worked footprint that had set (roller and trowel).
     pub set_fraction: f64,
     /// Linear moves that could not reach the requested speed.
@@ -214,6 +223,9 @@ pub struct Cell {
     /// ([`sim::design::DesignModel::thickness_cosines`]): what the true thickness is scored
     /// along. Computed once; the mould does not change.
     pub thickness_cosines: Vec<f32>,
+    /// The mould's relief that spray passes follow (`process.spray.follow_relief_m`): its
+    /// heights smoothed, metres above the grid datum; `None`: passes over the panel's plane.
+    relief_m: Option<Vec<f32>>,
     scenario: Scenario,
     thermal_start_c: f64,
 }
@@ -288,6 +300,7 @@ impl Cell {
         );
         obstacles.add_box("floor", Isometry3::translation(0.0, 0.0, -0.05), Vector3::new(6.0, 6.0, 0.1));
         let thickness_cosines = scenario.design.model().thickness_cosines(material.mould());
+        let relief_m = scenario.process.spray.follow_relief_m.map(|sigma| material.mould().smoothed_height_m(sigma));
         Ok(Self {
             robot,
             errors,
@@ -303,6 +316,7 @@ impl Cell {
             base_from_panel,
             size_m,
             thickness_cosines,
+            relief_m,
             scenario: scenario.clone(),
             thermal_start_c,
         })
@@ -337,6 +351,21 @@ impl Cell {
             ProductionStep::II | ProductionStep::III => d.gfrc_thickness_m,
             ProductionStep::IV => d.gfrc_thickness_m + d.concrete_thickness_m,
         }
+    }
+
+    /// The working surface of a spray step over the smoothed relief at world `(x, y)`
+    /// (clamped to the mould): its height and upward normal. The layers below are laid
+    /// vertically on it, as [`Self::working_height_m`] lays them on the plane.
+    fn relief_at(&self, relief_m: &[f32], step: ProductionStep, x: f64, y: f64) -> (f64, Vector3<f64>) {
+        let grid = self.material.grid();
+        // Beyond the mould (the run-ups, the lines past its sides) the surface goes on as at
+        // its edge, the slope taken a cell inside it, so the path does not kink there.
+        let d = grid.cell_m;
+        let inside = |v: f64, lo: f64, hi: f64| v.max(lo).min(hi);
+        let (x, y) = (inside(x, grid.x_m(1), grid.x_m(grid.nx.saturating_sub(2))), inside(y, grid.y_m(1), grid.y_m(grid.ny.saturating_sub(2))));
+        let h = |x: f64, y: f64| grid.sample(relief_m, x, y);
+        let (gx, gy) = ((h(x + d, y) - h(x - d, y)) / (2.0 * d), (h(x, y + d) - h(x, y - d)) / (2.0 * d));
+        (grid.origin_m.z + h(x, y) + self.working_height_m(step), Vector3::new(-gx, -gy, 1.0).normalize())
     }
 
     /// The whole panel, world x/y.
@@ -411,7 +440,11 @@ impl Cell {
                 max_y_m: a.max_y_m - c.y,
             }
         });
-        let path = raster(&spec, region.as_ref()).context("planning the raster")?;
+        let mut path = raster(&spec, region.as_ref()).context("planning the raster")?;
+        if let (Some(relief), ProductionStep::I | ProductionStep::III) = (&self.relief_m, step) {
+            path = follow_surface(&path, setting.standoff_m, FOLLOW_STEP_M, |x, y| self.relief_at(relief, step, x, y))
+                .context("bending the raster onto the relief")?;
+        }
         let mut builder = TrajectoryBuilder::new(Arc::clone(&self.robot), tool.clone(), self.joints, MotionLimits::default())
             .context("starting the motion plan")?;
         plan_raster(&mut builder, &path, setting.speed_m_per_s, APPROACH_M)
@@ -436,7 +469,7 @@ impl Cell {
                     let mut nozzle = process.spray.nozzle.clone();
                     nozzle.flux_kg_per_s *= self.scenario.faults.pump_flow_factor;
                     let runs = match mask {
-                        Some(mask) => mask.runs(poses),
+                        Some(mask) => mask.runs(poses, path.speed_point_m),
                         None => vec![poses.clone()],
                     };
                     for run in &runs {
@@ -446,6 +479,7 @@ impl Cell {
                             .with_context(|| format!("spraying in step {}", step.name()))?;
                         outcome.sprayed_kg += report.sprayed_kg;
                         outcome.deposited_kg += report.deposited_kg;
+                        outcome.rebound_kg += report.rebound_kg;
                     }
                 }
                 ProductionStep::II => {
@@ -703,4 +737,47 @@ fn mean(values: &[f32]) -> f64 {
 
 fn min(values: &[f32]) -> f64 {
     values.iter().fold(f64::INFINITY, |m, &v| m.min(f64::from(v)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::overrides::Override;
+
+    /// One GFRC raster over a dome 0.1 m high and 0.3 m in radius on the irregular
+    /// convergence panel's 0.6 x 0.4 m (no texture; a 2 mm grid, without the robot's pose
+    /// errors), the nozzle vertical or held square to the relief.
+    fn spray_the_relief(follow: Option<f64>) -> WorkOutcome {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("thickness_convergence_irregular.toml");
+        let value = |key: &str, v: toml::Value| Override::new(key, v).expect("key");
+        let mut overrides = vec![
+            value("mould.cell_m", toml::Value::Float(0.002)),
+            value("robot.pose_errors", toml::Value::Boolean(false)),
+            value("mould.irregular.rms_height_m", toml::Value::Float(0.0)),
+            value("mould.irregular.peak_count", toml::Value::Integer(1)),
+            value("mould.irregular.peak_height_m", toml::Value::Float(0.1)),
+            value("mould.irregular.peak_radius_m", toml::Value::Float(0.3)),
+            value("mould.irregular.valley_count", toml::Value::Integer(0)),
+        ];
+        if let Some(sigma) = follow {
+            overrides.push(Override::new("process.spray.follow_relief_m", toml::Value::Float(sigma)).expect("key"));
+        }
+        let scenario = Scenario::load(Some(&path), &overrides).expect("scenario");
+        let mut cell = Cell::new(&scenario).expect("cell");
+        let setting = cell.default_setting(ProductionStep::I);
+        cell.work(ProductionStep::I, None, setting, None).expect("sprays")
+    }
+
+    #[test]
+    fn a_nozzle_held_square_to_the_relief_loses_less_to_rebound_at_the_same_speed() {
+        let (vertical, square) = (spray_the_relief(None), spray_the_relief(Some(0.05)));
+        assert_eq!(square.speed_warnings, 0, "the wrist keeps up with the relief smoothed over 0.1 m");
+        // The same raster at the same speed on the surface, a little longer over the dome
+        // than over the plane: about the same material leaves the nozzle.
+        assert!((square.sprayed_kg / vertical.sprayed_kg - 1.0).abs() < 0.03, "{} vs {} kg", square.sprayed_kg, vertical.sprayed_kg);
+        // Less of it bounces off (this panel: 6.1 % against 6.6 %); more passes the panel's
+        // edges, where the nozzle leans out with the dome's flanks.
+        let (vertical_share, square_share) = (vertical.rebound_kg / vertical.sprayed_kg, square.rebound_kg / square.sprayed_kg);
+        assert!(square_share < vertical_share - 0.003, "rebound: square {square_share:.4}, vertical {vertical_share:.4}");
+    }
 }

@@ -536,6 +536,7 @@ fn merge(a: WorkOutcome, b: WorkOutcome) -> WorkOutcome {
         duration_s: a.duration_s + b.duration_s,
         sprayed_kg: a.sprayed_kg + b.sprayed_kg,
         deposited_kg: a.deposited_kg + b.deposited_kg,
+        rebound_kg: a.rebound_kg + b.rebound_kg,
         set_fraction: a.set_fraction.max(b.set_fraction),
         speed_warnings: a.speed_warnings + b.speed_warnings,
         min_clearance_m: match (a.min_clearance_m, b.min_clearance_m) {

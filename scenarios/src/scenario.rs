@@ -299,6 +299,18 @@ pub struct SprayProcess {
     /// drive it faster by the inverse ratio (the same area per second as a full pass at the
     /// fastest speed). See [`SprayProcess::correction_line_spacing_m`].
     pub correction_standoff_m: Option<f64>,
+    /// Hold the nozzle square to the mould's relief (default: off, every pass a straight
+    /// line over the panel's plane with the nozzle vertical): the mould smoothed with a
+    /// Gaussian of this standard deviation, metres, is the surface each pass follows, the
+    /// nozzle on its normal at the stand-off, the jet's landing point at the pass's speed
+    /// (`robots::follow_surface`). A nozzle held square to the surface loses least to
+    /// rebound (ACI 506R), and on a relief a vertical nozzle meets the slopes at their
+    /// angle. The smoothed relief must curve less tightly than the stand-off (its concave
+    /// radius above it; else the nozzle's positions along the normals cross and the run
+    /// fails naming where), and the wrist must keep up with the turning axis (speed
+    /// warnings otherwise): on thickness_convergence_irregular at 0.4 m, 0.1 m works and
+    /// 0.06 m folds (RESULTS.md).
+    pub follow_relief_m: Option<f64>,
     /// The nozzle and its delivery.
     pub nozzle: sim::deposition::NozzleConfig,
 }
@@ -311,6 +323,7 @@ impl Default for SprayProcess {
             standoff_m: 0.4,
             line_spacing_m: 0.08,
             correction_standoff_m: None,
+            follow_relief_m: None,
             nozzle: sim::deposition::NozzleConfig::default(),
         }
     }
@@ -815,6 +828,10 @@ impl Scenario {
             let (lo, hi) = (p.spray.nozzle.min_standoff_m.max(0.2), p.spray.nozzle.max_standoff_m.min(0.5));
             range("process.spray.correction_standoff_m", d, lo, hi)?;
         }
+        if let Some(sigma) = p.spray.follow_relief_m {
+            // At least two mould cells (a smoother path than the grid), at most a metre.
+            range("process.spray.follow_relief_m", sigma, 2.0 * self.mould.cell_m, 1.0)?;
+        }
         range("process.compaction.speed_m_per_s", p.compaction.speed_m_per_s, 0.01, 2.0)?;
         range("process.compaction.line_spacing_m", p.compaction.line_spacing_m, 0.005, 0.5)?;
         range("process.trowel.speed_m_per_s", p.trowel.speed_m_per_s, 0.01, 2.0)?;
@@ -937,6 +954,7 @@ mod tests {
             ("[design]", "normal_smoothing_m = -0.01", "design.normal_smoothing_m"),
             ("[strategy]", "first_pass_aim = 3.0", "strategy.first_pass_aim"),
             ("[process.spray]", "correction_standoff_m = 0.15", "process.spray.correction_standoff_m"),
+            ("[process.spray]", "follow_relief_m = 0.0", "process.spray.follow_relief_m"),
         ] {
             let bad = QUICKSTART.replace(table, &format!("{table}\n{line}"));
             let err = Scenario::from_str(&bad, "x.toml", PathBuf::new()).expect_err(key);

@@ -211,3 +211,57 @@ fn raster_trajectory_keeps_one_branch_and_the_limits() {
     let usage = sampled_speed_use(&trajectory, 1e-3);
     assert!(usage.iter().all(|&u| u <= 1.0 + 1e-9), "{usage:?}");
 }
+
+/// A cylinder of radius `r` along the passes' axis (base y), its top at the panel's height:
+/// the surface a followed raster is bent onto.
+fn cylinder(r: f64) -> impl Fn(f64, f64) -> (f64, Vector3<f64>) {
+    move |x: f64, _y: f64| {
+        let u = (x - 1.3) / r;
+        (0.5 + r * (1.0 - u * u).sqrt() - r, Vector3::new(u, 0.0, (1.0 - u * u).sqrt()))
+    }
+}
+
+#[test]
+fn a_raster_bent_onto_a_surface_keeps_the_standoff_along_its_normal_and_runs_as_one_move_per_pass() {
+    // Passes along base x over a convex cylinder of 2 m radius: the TCP 0.3 m out along the
+    // normal above each planar point, pointing back at it.
+    let spec = RasterSpec { base_from_patch: Isometry3::translation(1.3, 0.0, 0.5), size_x_m: 0.6, size_y_m: 0.4, standoff_m: 0.3, line_spacing_m: 0.1, run_up_m: 0.05 };
+    let planar = raster(&spec, None).expect("raster");
+    let bent = robots::follow_surface(&planar, 0.3, 0.01, cylinder(2.0)).expect("bent");
+    for (flat, pass) in planar.passes.iter().zip(&bent.passes) {
+        assert_eq!(pass.via.len(), 69, "0.7 m sampled every 10 mm");
+        for pose in std::iter::once(&pass.start).chain(&pass.via).chain(std::iter::once(&pass.end)) {
+            let axis = pose.rotation * Vector3::z();
+            let hit = pose.translation.vector + axis * 0.3;
+            let (z, n) = cylinder(2.0)(hit.x, hit.y);
+            assert!((hit.z - z).abs() < 1e-9 && (axis + n).norm() < 1e-9, "{hit:?}");
+            assert!((hit.y - flat.start.translation.y).abs() < 1e-12);
+        }
+    }
+    // Planned as one move per pass, at rest only at its ends, the point on the surface at
+    // the requested speed: the TCP, 0.3 m out on a 2 m radius, runs 2.3 / 2 times faster.
+    let robot = Arc::new(irb4600());
+    let mut plan = builder(&robot, Tool::spray_nozzle());
+    plan_raster(&mut plan, &bent, 0.3, 0.1).expect("plan");
+    let trajectory = plan.build();
+    assert!(trajectory.warnings().is_empty(), "{:?}", trajectory.warnings());
+    let passes: Vec<_> = trajectory.segments().into_iter().filter(|s| matches!(s.role, SegmentRole::Pass(_))).collect();
+    assert_eq!(passes.len(), 4);
+    let pass = passes[0];
+    let tcp = |t: f64| trajectory.sample(t).expect("sample").base_from_tcp;
+    let hit = |t: f64| tcp(t).translation.vector + tcp(t).rotation * Vector3::z() * 0.3;
+    let mid = pass.start_s + 0.5 * pass.duration_s;
+    let speed = (hit(mid + 0.005) - hit(mid - 0.005)).norm() / 0.01;
+    assert!((speed - 0.3).abs() < 0.003, "on the surface {speed} m/s");
+    let speed = (tcp(mid + 0.005).translation.vector - tcp(mid - 0.005).translation.vector).norm() / 0.01;
+    assert!((speed - 0.3 * 2.3 / 2.0).abs() < 0.003, "TCP {speed} m/s");
+
+    // A valley narrower than the stand-off: the poses along its normals cross and fold back.
+    let concave = |x: f64, y: f64| {
+        let (z, n) = cylinder(0.2)(x, y);
+        (1.0 - z, Vector3::new(-n.x, -n.y, n.z))
+    };
+    let narrow = raster(&RasterSpec { size_x_m: 0.2, ..spec }, None).expect("raster");
+    let error = robots::follow_surface(&narrow, 0.3, 0.01, concave).expect_err("folds");
+    assert!(error.to_string().contains("fold back"), "{error}");
+}
