@@ -281,11 +281,7 @@ impl LinearPath {
             previous = *w;
         }
         let point = |pose: &Isometry3<f64>| pose.translation.vector + pose.rotation * Vector3::z() * speed_point_m;
-        let lengths: Vec<f64> = if speed_point_m == 0.0 {
-            pieces.iter().map(Piece::length_m).collect()
-        } else {
-            pieces.iter().map(|p| (point(&p.to_tcp) - point(&p.from_tcp)).norm()).collect()
-        };
+        let lengths: Vec<f64> = pieces.iter().map(|p| (point(&p.to_tcp) - point(&p.from_tcp)).norm()).collect();
         let speed_length_m = lengths.iter().sum::<f64>();
         if pieces.len() > 1 {
             let weights = if speed_length_m > 0.0 { lengths } else { pieces.iter().map(|p| p.rotation_angle).collect() };
