@@ -56,7 +56,7 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
     eprintln!("classifier I, desired recall: robotic flat {flat_sound:.3}, robotic irregular {irregular_sound:.3}");
     assert!(flat_sound > irregular_sound, "I, sound surface recognised: robotic flat {flat_sound:.3}, robotic irregular {irregular_sound:.3}");
     // Trowelling: manual above both robotic panels (this reduced run: 0.912 > 0.765, 0.682;
-    // seed 22: 0.918 > 0.680, 0.724; over the 12 seeds of `sweeps/transfer_reduced.toml`
+    // seed 22: 0.918 > 0.680, 0.724; over seeds 21-32 of `sweeps/transfer_reduced.toml`
     // manual is above robotic flat on every one, and 89.8 % against 73.4 % irregular on the
     // mean), and the relief read as a defect by classifier IV too (desired recall 0.945
     // flat, 0.576 irregular; 0.80-0.97 against 0.27-0.76 on each of the 6 full-size seeds).
@@ -83,7 +83,7 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
 fn classifier_i_orders_the_robotic_panels_flat_above_irregular_on_the_mean_over_three_seeds() {
     // Seeds 21 (shipped), 22, 23, step I. Robotic flat minus irregular over the 6 seeds of
     // `sweeps/transfer_seeds.toml` at full size: +3.4 points on average, −2.9 to +12.0 per
-    // seed (5.8 standard deviation); over the 12 of `sweeps/transfer_reduced.toml`: +3.7 ± 1.4
+    // seed (5.8 standard deviation); over seeds 21-32 of `sweeps/transfer_reduced.toml`: +3.8 ± 1.4
     // (standard error): the mean of three fresh seeds would have the study's sign about 85 % of
     // the time; on these fixed seeds it checks, with 4 points of margin, that the relief's
     // effect on classifier I stays. These reduced runs: flat / irregular 0.678 / 0.690 (21), 0.677 / 0.668 (22),
