@@ -172,8 +172,8 @@ struct ForestData {
 
 /// A trained forest.
 ///
-/// Prediction reads a flattened copy of the trees ([`FlatForest`]) built when the
-/// forest is fitted or loaded; the file holds the trees only.
+/// Prediction reads a flattened copy of the trees (every tree's nodes in one contiguous
+/// array) built when the forest is fitted or loaded; the file holds the trees only.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(try_from = "ForestData", into = "ForestData")]
 pub struct RandomForest {

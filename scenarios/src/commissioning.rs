@@ -64,25 +64,25 @@ const TARGET_REFLECTANCE: f32 = 0.5;
 /// Distances of the depth-compensation plane captures along the optical axis, metres: the
 /// working range around the 0.4 m scan stand-off, wider than one period of the cyclic error
 /// (about 0.31 m in the 1250 mm mode) so that the fit can find it.
-const DEPTH_DISTANCES_M: [f64; 7] = [0.26, 0.32, 0.38, 0.44, 0.50, 0.56, 0.62];
+pub const DEPTH_DISTANCES_M: [f64; 7] = [0.26, 0.32, 0.38, 0.44, 0.50, 0.56, 0.62];
 /// Tilts of the plane about the camera x axis, degrees (tilted planes spread the measured
 /// depths across the image, between the distances).
-const DEPTH_TILTS_DEG: [f64; 2] = [0.0, 25.0];
+pub const DEPTH_TILTS_DEG: [f64; 2] = [0.0, 25.0];
 
 /// Distances of the cameras from the sphere in the hand–eye views, metres: around the 0.4 m
 /// scan stand-off, within the depth compensation's range (0.26–0.62 m), and wide, because
 /// spheres at different depths separate a rotation of the mount from a sideways shift (with
 /// 0.35–0.55 m the lens-corrected rotation errors were up to 0.061° instead of 0.041°).
-const HAND_EYE_STANDOFF_M: [f64; 2] = [0.30, 0.62];
+pub const HAND_EYE_STANDOFF_M: [f64; 2] = [0.30, 0.62];
 /// Largest angle of a hand–eye view from the plate's normal.
-const HAND_EYE_MAX_TILT_DEG: f64 = 35.0;
+pub const HAND_EYE_MAX_TILT_DEG: f64 = 35.0;
 /// Largest angle of the sphere from a hand–eye view's optical axis: the sphere (5 to 7° in
 /// radius) stays inside the 51° vertical field of view and spreads over the image.
-const HAND_EYE_MAX_AIM_OFFSET_DEG: f64 = 15.0;
+pub const HAND_EYE_MAX_AIM_OFFSET_DEG: f64 = 15.0;
 /// Points within this distance of a fitted sphere's surface are its inliers, metres.
-const SPHERE_TOLERANCE_M: f64 = 2e-3;
+pub const SPHERE_TOLERANCE_M: f64 = 2e-3;
 /// Fewest pixels of a sphere blob worth fitting.
-const SPHERE_MIN_PIXELS: usize = 150;
+pub const SPHERE_MIN_PIXELS: usize = 150;
 /// Sphere centres of different views closer than this (base frame, drawing mounts) are the
 /// same sphere of the target, metres.
 const SPHERE_MATCH_M: f64 = 0.03;
