@@ -901,6 +901,61 @@ impl Scenario {
         if c.search_iterations == 0 {
             return Err(err("classifiers.search_iterations", "0".into(), "at least 1"));
         }
+        self.validate_process_models(origin)
+    }
+
+    /// The simulator's own range checks of the tables this file passes to it, run here so
+    /// that a bad value stops the run before it starts (not in step II, with step I's maps
+    /// written), and named by its key in this file: the simulator's
+    /// `roller.width_m` is this file's `process.compaction.roller.width_m`.
+    fn validate_process_models(&self, origin: &str) -> Result<(), ScenarioError> {
+        let value = |table: &str, key: &str, value: String, valid: String| {
+            // The simulator names a key after its own table (`roller.`, `nozzle.`, ...).
+            let within = key.split_once('.').map_or(key, |(_, rest)| rest);
+            ScenarioError::Value { origin: origin.to_owned(), key: format!("{table}.{within}"), value, valid }
+        };
+        let process = |table: &'static str| {
+            move |e: sim::error::ProcessError| match e {
+                sim::error::ProcessError::Parameter { name, value: v, valid } => value(table, name, v.to_string(), valid.to_owned()),
+                other => ScenarioError::Value {
+                    origin: origin.to_owned(),
+                    key: table.to_owned(),
+                    value: other.to_string(),
+                    valid: "valid parameters".into(),
+                },
+            }
+        };
+        self.material.validate().map_err(process("material"))?;
+        self.mould.irregular.validate().map_err(process("mould.irregular"))?;
+        if let Some(t) = &self.transfer {
+            t.mould.irregular.validate().map_err(process("transfer.mould.irregular"))?;
+        }
+        self.design.model().validate().map_err(process("design"))?;
+        let p = &self.process;
+        p.spray.nozzle.validate().map_err(process("process.spray.nozzle"))?;
+        let mut faulty = p.spray.nozzle.clone();
+        faulty.flux_kg_per_s *= self.faults.pump_flow_factor;
+        faulty.validate().map_err(|e| ScenarioError::Value {
+            origin: origin.to_owned(),
+            key: "faults.pump_flow_factor".into(),
+            value: self.faults.pump_flow_factor.to_string(),
+            valid: format!("a factor that leaves the nozzle valid ({e})"),
+        })?;
+        p.compaction.roller.validate().map_err(process("process.compaction.roller"))?;
+        p.trowel.trowel.validate().map_err(process("process.trowel.trowel"))?;
+        let manual = &self.classifiers.manual;
+        manual.validate().map_err(process("classifiers.manual"))?;
+        manual.judgement.validate().map_err(process("classifiers.manual.judgement"))?;
+        self.scan.camera.config().map_err(|e| match e {
+            sim::tof::TofError::OutOfRange { key, value: v, valid } => value("scan.camera", &key, v.to_string(), valid),
+            sim::tof::TofError::UnknownValue { key, value: v, valid } => value("scan.camera", &key, format!("{v:?}"), format!("one of {valid}")),
+            other => ScenarioError::Value {
+                origin: origin.to_owned(),
+                key: "scan.camera".into(),
+                value: other.to_string(),
+                valid: "a valid camera".into(),
+            },
+        })?;
         Ok(())
     }
 }
@@ -972,5 +1027,35 @@ mod tests {
         let planted = format!("{QUICKSTART}\n[defects]\nsteps = [\"II\"]\n");
         let s = Scenario::from_str(&planted, "x.toml", PathBuf::new()).expect("a valid [defects] table");
         assert_eq!(s.defects.map(|d| d.steps), Some(vec!["II".to_owned()]));
+    }
+
+    /// The simulator's tables are checked when the file is read, under this file's keys:
+    /// before, a bad roller width stopped the run in step II with step I's maps written,
+    /// and the message named `roller.width_m`.
+    #[test]
+    fn the_simulators_tables_are_checked_on_reading_under_the_files_keys() {
+        for (set, key) in [
+            ("design.gfrc_thickness_m=0.0", "`design.gfrc_thickness_m` is 0"),
+            ("design.concrete_thickness_m=0.5", "`design.concrete_thickness_m` is 0.5"),
+            ("material.open_time_s=-1.0", "`material.open_time_s` is -1"),
+            ("mould.irregular.rms_height_m=1.0", "`mould.irregular.rms_height_m` is 1"),
+            ("process.spray.nozzle.flux_kg_per_s=-1.0", "`process.spray.nozzle.flux_kg_per_s` is -1"),
+            ("process.spray.nozzle.clumps.rate_per_s=1e9", "`process.spray.nozzle.clumps.rate_per_s` is 1000000000"),
+            ("process.compaction.roller.width_m=-1.0", "`process.compaction.roller.width_m` is -1"),
+            ("process.trowel.trowel.width_m=5.0", "`process.trowel.trowel.width_m` is 5"),
+            ("classifiers.manual.hand.standoff_m=3.0", "`classifiers.manual.hand.standoff_m` is 3"),
+            ("classifiers.manual.judgement.radius_m=1.0", "`classifiers.manual.judgement.radius_m` is 1"),
+            ("scan.camera.hfov_deg=500.0", "`scan.camera.hfov_deg` is 500"),
+            ("scan.camera.mode=\"fast\"", "`scan.camera.mode` is \"fast\""),
+        ] {
+            let o: Override = set.parse().expect("override");
+            let err = Scenario::load(None, &[o]).expect_err(set).to_string();
+            assert!(err.contains(key) && err.contains("quickstart"), "{set}: {err}");
+        }
+        let mut strong = Scenario::quickstart().expect("quickstart");
+        strong.process.spray.nozzle.flux_kg_per_s = 1.0;
+        strong.faults.pump_flow_factor = 10.0;
+        let err = strong.validate("x.toml").expect_err("10 kg/s").to_string();
+        assert!(err.contains("faults.pump_flow_factor") && err.contains("nozzle.flux_kg_per_s"), "{err}");
     }
 }
