@@ -72,7 +72,12 @@ pub fn read(path: &Path) -> Result<PointCloud, IoError> {
     })?;
     let mut reader = BufReader::new(file);
     let parser = Parser::<Record>::new();
-    let bad = |e: std::io::Error| IoError::format(path, format!("not a readable PLY file: {e}"));
+    // ply-rs's messages go on with its parser's internal state on further lines: the first
+    // line says what is wrong and where.
+    let bad = |e: std::io::Error| {
+        let message = e.to_string();
+        IoError::format(path, format!("not a readable PLY file: {}", message.lines().next().unwrap_or_default().trim()))
+    };
     let header = parser.read_header(&mut reader).map_err(bad)?;
     let vertex_def = header
         .elements

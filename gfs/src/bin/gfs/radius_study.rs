@@ -62,7 +62,7 @@ pub fn run(args: RadiusStudyArgs) -> anyhow::Result<()> {
         method,
         training: TrainingOptions { seed: args.seed, search_iterations: args.iterations, ..TrainingOptions::default() },
     };
-    let study = radius_study(args.step, &scans, &options).map_err(|e| anyhow::anyhow!("{e} (scans: {})", args.images))?;
+    let study = radius_study(args.step, &scans, &options).map_err(|e| anyhow::anyhow!("{e} (scans: {}; label images: {})", args.images, args.labels))?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     study.write(&args.out)?;
     let best: serde_json::Map<String, serde_json::Value> = ClassifierKind::ALL

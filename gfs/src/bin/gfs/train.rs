@@ -56,7 +56,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     let options = TrainingOptions { seed: args.seed, search_iterations: args.iterations, compare: args.compare, ..TrainingOptions::default() };
     let outcome = train_surface_model(args.step, &labelled, &options).map_err(|e| {
         // Name the files for the errors that carry an image index.
-        anyhow::anyhow!("{e} (scans: {})", args.images)
+        anyhow::anyhow!("{e} (scans: {}; label images: {})", args.images, args.labels)
     })?;
     outcome.model.save(&args.out)?;
     // The surface check's bilateral filter on the held-out pixels (with its defaults).
