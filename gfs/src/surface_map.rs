@@ -18,7 +18,7 @@ use crate::quality::QualityMap;
 use crate::regions::{RegionGeometry, connected_components};
 
 /// Why a surface map could not be built.
-#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+#[derive(Debug, thiserror::Error, PartialEq)]
 pub enum SurfaceMapError {
     /// A view is not organized like its quality map.
     #[error("view {index} ({camera_id}) has {points} points but its quality map is {width}x{height}")]
@@ -33,6 +33,15 @@ pub enum SurfaceMapError {
         width: usize,
         /// Map height.
         height: usize,
+    },
+    /// No design cell lies `edge_margin_m` inside the part's outline: the part is too
+    /// narrow for the features' radius, and the check could judge nothing.
+    #[error(
+        "no design cell lies {edge_margin_m} m (the features' radius) inside the part's outline: the part is too narrow for the surface check at that radius"
+    )]
+    NothingJudged {
+        /// The edge band's width, metres.
+        edge_margin_m: f64,
     },
 }
 
@@ -105,6 +114,9 @@ pub fn project(
     edge_margin_m: f64,
 ) -> Result<SurfaceMap, SurfaceMapError> {
     let judged = grid.interior(edge_margin_m);
+    if !judged.contains(&true) {
+        return Err(SurfaceMapError::NothingJudged { edge_margin_m });
+    }
     let mut votes = vec![[0u32; 2]; grid.len()];
     for (index, (view, map)) in views.iter().enumerate() {
         let labels = &map.label_filtered;
@@ -326,6 +338,10 @@ mod tests {
         let judged_m2 = inside.areas.desired_m2 + inside.areas.undesired_m2 + inside.areas.unobserved_m2;
         let interior = grid.interior(0.015).iter().filter(|&&b| b).count() as f64 * 0.005 * 0.005;
         assert!((judged_m2 - interior).abs() < 1e-9 && inside.areas.unobserved_m2 == 0.0, "{judged_m2} vs {interior}");
+        // A band as wide as half the panel leaves nothing to judge: an error, not a map
+        // that reads as a blind sensor.
+        let nothing = project(&grid, &[(&view, &map)], footprint, 0.1);
+        assert!(matches!(nothing, Err(SurfaceMapError::NothingJudged { .. })), "{nothing:?}");
     }
 
     #[test]

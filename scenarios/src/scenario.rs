@@ -286,7 +286,10 @@ pub struct ProcessSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SprayProcess {
-    /// Nozzle traverse speed of a full pass, m/s.
+    /// Nozzle traverse speed of a full pass, m/s: the naive strategy's speed, and the
+    /// slowest the GFS-driven strategy goes (it sets each full pass as fast as the fitted
+    /// deposition relation allows for the layer, so a slow value here does not pile
+    /// material up under feedback).
     pub speed_m_per_s: f64,
     /// Nozzle stand-off from the design surface, metres.
     pub standoff_m: f64,
@@ -815,6 +818,13 @@ impl Scenario {
         }
         range("design.tolerance_low_m", self.design.tolerance_low_m, -0.05, 0.0)?;
         range("design.tolerance_high_m", self.design.tolerance_high_m, 0.0, 0.05)?;
+        if self.design.tolerance_high_m <= self.design.tolerance_low_m {
+            return Err(err(
+                "design.tolerance_high_m",
+                self.design.tolerance_high_m.to_string(),
+                "a band: above `design.tolerance_low_m`",
+            ));
+        }
         range("design.check_cell_m", self.design.check_cell_m, self.mould.cell_m, 0.05)?;
         range("design.normal_smoothing_m", self.design.normal_smoothing_m, 0.0, 0.5)?;
         range("strategy.first_pass_aim", self.strategy.first_pass_aim, -2.0, 2.0)?;
@@ -822,6 +832,17 @@ impl Scenario {
         range("process.spray.speed_m_per_s", p.spray.speed_m_per_s, 0.01, p.spray.nozzle.max_speed_m_per_s)?;
         range("process.spray.standoff_m", p.spray.standoff_m, p.spray.nozzle.min_standoff_m, p.spray.nozzle.max_standoff_m)?;
         range("process.spray.line_spacing_m", p.spray.line_spacing_m, 0.005, 0.5)?;
+        // Gaussian footprints d apart sum to a layer that ripples by about
+        // 2 exp(-2 pi^2 sigma^2 / d^2) of its mean: 58 % at 4 sigma, 90 % (bare stripes between
+        // the lines) at 5. The commissioning's test rasters then miss their gauge.
+        let widest = 4.0 * p.spray.nozzle.footprint_sigma_m(p.spray.standoff_m);
+        if p.spray.line_spacing_m > widest {
+            return Err(err(
+                "process.spray.line_spacing_m",
+                p.spray.line_spacing_m.to_string(),
+                &format!("at most 4 footprint sigmas at the stand-off ({widest:.3} m): lines farther apart leave bare stripes"),
+            ));
+        }
         if let Some(d) = p.spray.correction_standoff_m {
             // Within the GFS's nozzle limits (`gfs::deposition::NozzleLimits`: 0.2-0.5 m)
             // and the nozzle's own.
@@ -898,6 +919,17 @@ impl Scenario {
             ));
         }
         range("classifiers.radius_m", c.radius_m, 0.002, 0.2)?;
+        // The surface check judges only the cells a radius inside the outline.
+        for (key, m) in std::iter::once(("mould", &self.mould)).chain(self.transfer.as_ref().map(|t| ("transfer.mould", &t.mould))) {
+            let narrowest = m.size_m[0].min(m.size_m[1]);
+            if c.enabled && 2.0 * c.radius_m >= narrowest {
+                return Err(err(
+                    "classifiers.radius_m",
+                    c.radius_m.to_string(),
+                    &format!("less than half of `{key}.size_m`'s shorter side, {narrowest} m (the surface check judges only the cells a radius inside the outline)"),
+                ));
+            }
+        }
         if c.search_iterations == 0 {
             return Err(err("classifiers.search_iterations", "0".into(), "at least 1"));
         }
@@ -1051,6 +1083,17 @@ mod tests {
             let o: Override = set.parse().expect("override");
             let err = Scenario::load(None, &[o]).expect_err(set).to_string();
             assert!(err.contains(key) && err.contains("quickstart"), "{set}: {err}");
+        }
+        // Values each in range that together leave nothing to do, found at the edges of the
+        // ranges: they stopped the run at its first check or in commissioning.
+        for (sets, key) in [
+            (&["design.tolerance_low_m=0.0", "design.tolerance_high_m=0.0"][..], "`design.tolerance_high_m` is 0"),
+            (&["process.spray.line_spacing_m=0.5"][..], "`process.spray.line_spacing_m` is 0.5, expected at most 4 footprint sigmas"),
+            (&["classifiers.radius_m=0.2"][..], "`classifiers.radius_m` is 0.2, expected less than half of `mould.size_m`"),
+        ] {
+            let o: Vec<Override> = sets.iter().map(|s| s.parse().expect("override")).collect();
+            let err = Scenario::load(None, &o).expect_err(key).to_string();
+            assert!(err.contains(key), "{sets:?}: {err}");
         }
         let mut strong = Scenario::quickstart().expect("quickstart");
         strong.process.spray.nozzle.flux_kg_per_s = 1.0;
