@@ -16,6 +16,12 @@ use crate::design::DesignMesh;
 /// Most cells a grid may have (about 1 m x 1 m at 0.14 mm); guards against unit mistakes.
 const MAX_CELLS: usize = 64_000_000;
 
+/// The fewest cells a grid may have across the design's narrower extent: with fewer, the
+/// cells that the outline clips, each counted whole, make up most of the mapped area (an
+/// assumption: a practical floor, not a standard). Before, `gfs thickness --cell-mm 1000`
+/// mapped a 0.6 m panel as one cell of 1 m².
+pub const MIN_CELLS_ACROSS: usize = 4;
+
 /// Errors of building a design grid.
 #[derive(Debug, Error)]
 pub enum DesignGridError {
@@ -44,6 +50,17 @@ pub enum DesignGridError {
     NoDominantDirection {
         /// Norm of the area-weighted normal sum divided by the area.
         ratio: f64,
+    },
+    /// The cells are too coarse to map the part: fewer than [`MIN_CELLS_ACROSS`] across
+    /// its narrower extent, each cell counting its whole area.
+    #[error(
+        "a design grid cell of {cell_size_m} m is too coarse for a design {extent_m:.4} m across (at least {MIN_CELLS_ACROSS} cells across its narrower extent are needed)"
+    )]
+    TooCoarse {
+        /// The cell size.
+        cell_size_m: f64,
+        /// The design's narrower extent in the grid plane.
+        extent_m: f64,
     },
     /// No cell centre lies on the design surface.
     #[error("no cell of {cell_size_m} m lies on the design surface (cell size larger than the mesh?)")]
@@ -114,6 +131,10 @@ impl DesignGrid {
                 min = min.inf(&q);
                 max = max.sup(&q);
             }
+        }
+        let extent_m = (max.x - min.x).min(max.y - min.y);
+        if extent_m < MIN_CELLS_ACROSS as f64 * cell_size_m {
+            return Err(DesignGridError::TooCoarse { cell_size_m, extent_m });
         }
         let cols = (((max.x - min.x) / cell_size_m).ceil() as usize).max(1);
         let rows = (((max.y - min.y) / cell_size_m).ceil() as usize).max(1);
@@ -405,6 +426,7 @@ mod tests {
         let mesh = panel(3, 1.0, |_, _| 0.0);
         assert!(matches!(DesignGrid::new(&mesh, 0.0), Err(DesignGridError::CellSize { .. })));
         assert!(matches!(DesignGrid::new(&mesh, f64::NAN), Err(DesignGridError::CellSize { .. })));
+        assert!(matches!(DesignGrid::new(&mesh, 10.0), Err(DesignGridError::TooCoarse { .. })));
         assert!(matches!(DesignGrid::new(&mesh, 1e-5), Err(DesignGridError::TooManyCells { .. })));
         let cube = cube();
         assert!(matches!(DesignGrid::new(&cube, 0.01), Err(DesignGridError::NoDominantDirection { .. })));

@@ -97,14 +97,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let design = DesignMesh::from_file(&args.design)?;
     let grid = DesignGrid::new(&design, args.cell_mm * 1e-3).with_context(|| format!("design {}", args.design.display()))?;
     let views = scan::load_views(&args.scan, &calibrations, &acquisition)?;
-    let fused = fusion::fuse(&grid, &views, &fusion_config)?;
+    // The library's errors name its SI parameters; these name the flags they came from.
+    let fusing = || format!("fusing the scans (--wet-cone-deg {}, --max-incidence-deg {})", args.wet_cone_deg, args.max_incidence_deg);
+    let checking = || {
+        let target = args.target_mm.map_or(String::new(), |t| format!(", --target-mm {t}"));
+        format!("checking the thickness (--low {}, --high {}{target})", args.low, args.high)
+    };
+    let fused = fusion::fuse(&grid, &views, &fusion_config).with_context(fusing)?;
     let deposition = calibrations.deposition();
     let report = if args.reference_scan.is_empty() {
-        thickness::check_deviation(&grid, &fused, &config, &deposition)?
+        thickness::check_deviation(&grid, &fused, &config, &deposition).with_context(checking)?
     } else {
         let earlier_views = scan::load_views(&args.reference_scan, &calibrations, &acquisition)?;
-        let earlier = fusion::fuse(&grid, &earlier_views, &FusionConfig { wet: false, ..fusion_config })?;
-        thickness::check_layer(&grid, &fused, &earlier, &config, &deposition)?
+        let earlier = fusion::fuse(&grid, &earlier_views, &FusionConfig { wet: false, ..fusion_config }).with_context(fusing)?;
+        thickness::check_layer(&grid, &fused, &earlier, &config, &deposition).with_context(checking)?
     };
     if fused.stats.accepted == 0 {
         bail!(

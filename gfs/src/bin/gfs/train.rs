@@ -30,7 +30,7 @@ pub struct TrainArgs {
     /// Seed of the split, search and forest.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Hyper-parameter sets tried.
+    /// Hyper-parameter sets tried (0: the default settings, no search).
     #[arg(long, default_value_t = 8)]
     iterations: usize,
     /// Also fit smartcore kNN and SVM on the same rows and report all three classifiers
