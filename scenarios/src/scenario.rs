@@ -169,7 +169,10 @@ pub struct MouldSpec {
     /// Centre of the mould's top surface, robot base frame, metres.
     #[serde(default = "default_centre")]
     pub centre_m: [f64; 3],
-    /// Grid cell size, metres (1 mm or finer for the surface check).
+    /// Grid cell size, metres (1 mm or finer for the surface check). The process model's
+    /// textures and the classifiers are calibrated at 1 mm: on a finer grid they differ
+    /// (README, limitations), and the manual samples keep their own
+    /// `classifiers.manual.cell_m`.
     #[serde(default = "default_cell")]
     pub cell_m: f64,
     /// Spectral parameters of an irregular mould.
