@@ -31,6 +31,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 NUMBER = re.compile(rb"-?\d+(\.\d+)?([eE][-+]?\d+)?")
+# The kinds whose tool goes on working after reading: stopped at their time limit.
+LONG_RUNNING = {"scenario file"}
 BAD_NUMBERS = [b"nan", b"inf", b"-inf", b"-1", b"0", b"0.0", b"-0.5", b"3", b"1e308", b"-1e308",
                b"1e-320", b"99999999999", b"4294967296", b"18446744073709551616"]
 
@@ -160,7 +162,9 @@ def build_templates(root: Path, bins: Path, reference: Path):
     (files / "sweep.toml").write_text(sweep)
     urdf = ["--urdf", "robot.urdf"]
 
-    # (name, folder, file to mutate, binary?, command, time limit in s)
+    # (name, folder, file to mutate, binary?, command, time limit in s). A run past its
+    # limit is a hang, except for the scenario, whose run that reads cleanly goes on for
+    # minutes: only its first seconds are checked (`LONG_RUNNING`).
     targets = [
         ("scan meta.json", thick, "scan0/meta.json", False, thickness, 30),
         ("scan pose.json", thick, "scan0/pose.json", False, thickness, 30),
@@ -176,7 +180,6 @@ def build_templates(root: Path, bins: Path, reference: Path):
         ("URDF (fk)", files, "robot.urdf", False, [spraycell, "robot", "fk", "--joints", "0.1,0.2,0.3,0.4,0.5,0.6"] + urdf, 30),
         ("URDF (ik)", files, "robot.urdf", False, [spraycell, "robot", "ik", "--position", "1.5,0,1", "--quaternion", "0,1,0,0"] + urdf, 30),
         ("scene file", files, "scene.toml", False, [spraycell, "render", "scene.toml", "--out", "o"], 60),
-        # A scenario that reads cleanly runs for minutes: its first seconds are what is checked.
         ("scenario file", files, "scenario.toml", False, [spraycell, "run", "scenario.toml", "--out", "o"], 8),
         ("sweep file", files, "sweep.toml", False, [spraycell, "sweep", "plan", "sweep.toml", "--out", "o", "--shards", "3"], 30),
     ]
@@ -213,7 +216,7 @@ def main() -> int:
         # The unmutated input must pass (the scenario may only run out of time): otherwise
         # every mutation would fail on what the template lacks.
         status, stderr = run(cmd, folder, timeout)
-        if status not in ("ok", "timeout" if "run" in cmd else "ok"):
+        if not (status == "ok" or (status == "timeout" and name in LONG_RUNNING)):
             print(f"{name}: the valid input gives {status}: {stderr.decode(errors='replace')[-400:]}")
             return 2
         shutil.rmtree(folder / "o", ignore_errors=True)
@@ -224,7 +227,7 @@ def main() -> int:
             (work / target).write_bytes((mutate_binary if binary else mutate_text)(original, rng))
             status, stderr = run(cmd, work, timeout)
             counts[status.split()[0]] = counts.get(status.split()[0], 0) + 1
-            if status.startswith("failure") or (status == "timeout" and "run" not in cmd):
+            if status.startswith("failure") or (status == "timeout" and name not in LONG_RUNNING):
                 failures += 1
                 keep = args.out / "failures" / f"{name.replace(' ', '_')}_{case}"
                 shutil.copytree(work, keep, dirs_exist_ok=True)
