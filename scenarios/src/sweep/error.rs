@@ -83,6 +83,14 @@ pub enum SweepError {
         /// Why the runner refuses it.
         message: String,
     },
+    /// An axis value is a NaN or infinite float.
+    #[error("axis `{path}`: value {value} is not finite (a run's values go into its report and its hash, which need finite numbers)")]
+    NotFinite {
+        /// The axis' key path.
+        path: String,
+        /// The offending value, as TOML.
+        value: String,
+    },
     /// An axis value's type differs from the base scenario's value at that key.
     #[error(
         "axis `{path}`: value {value} is {found}, but the base scenario {scenario} has {expected} there"

@@ -204,10 +204,7 @@ pub fn conform(
     if let toml::Value::Float(x) = value
         && !x.is_finite()
     {
-        return Err(wrong(
-            &value,
-            format!("{} (finite values only)", type_name(base)),
-        ));
+        return Err(SweepError::NotFinite { path: path.to_string(), value: display_value(&value) });
     }
     same_type(base, value).map_err(|value| wrong(&value, type_name(base).to_owned()))
 }
@@ -378,7 +375,8 @@ mod tests {
             "{err}"
         );
         assert!(conform(&path, &float, toml::Value::String("fast".into()), scenario).is_err());
-        assert!(conform(&path, &float, toml::Value::Float(f64::NAN), scenario).is_err());
+        let err = conform(&path, &float, toml::Value::Float(f64::NAN), scenario).expect_err("NaN");
+        assert!(err.to_string().contains("value nan is not finite"), "{err}");
     }
 
     #[test]
