@@ -146,8 +146,11 @@ def build_templates(root: Path, bins: Path, reference: Path):
     shutil.copy(thick / "scan0/meta.json", model / "img0/meta.json")
     w, h = meta["width"], meta["height"]
     npy(model / "labels.npy", "|u1", w, h, bytes(1 if x < w // 2 else 2 for _ in range(h) for x in range(w)))
-    train = [gfs, "train", "--step", "I", "--images", "img0", "--labels", "labels.npy", "--out", "m.json", "--iterations", "1"]
-    subprocess.run(train[:-4] + ["--out", "model.json"], cwd=model, check=True, capture_output=True)
+    def train_to(out, *extra):
+        return [gfs, "train", "--step", "I", "--images", "img0", "--labels", "labels.npy", "--out", out, *extra]
+    # The model that classify reads (a full search); the mutated labels train a quick one.
+    subprocess.run(train_to("model.json"), cwd=model, check=True, capture_output=True)
+    train = train_to("m.json", "--iterations", "1")
     classify = [gfs, "classify", "--model", "model.json", "--depth", "img0/depth.npy", "--reflectance",
                 "img0/reflectance.npy", "--meta", "img0/meta.json", "--out", "o"]
 
