@@ -80,11 +80,15 @@ fn a_bad_set_fails_naming_the_key_and_writes_nothing() {
 }
 
 #[test]
-fn a_run_that_fails_leaves_no_report_not_even_an_earlier_one() {
+fn a_run_that_fails_leaves_no_report_not_even_an_earlier_one_nor_the_earlier_runs_maps() {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path().join("out");
-    std::fs::create_dir_all(&out).expect("out");
+    std::fs::create_dir_all(out.join("quality_IV_3")).expect("out");
     std::fs::write(out.join("report.json"), "{\"scenario\": \"an earlier run\"}").expect("an earlier report");
+    // An earlier run's map of a check this run does not reach, and a file of the user's.
+    std::fs::write(out.join("quality_IV_3").join("quality.png"), b"png").expect("an earlier map");
+    std::fs::write(out.join(".spraycell-outputs"), "quality_IV_3\nreport.json\n").expect("the earlier run's list");
+    std::fs::write(out.join("notes.txt"), b"mine").expect("a user's file");
     // A panel beyond the arm's reach: the run fails when it plans the first raster.
     let mut set = SMALL.to_vec();
     set.push("mould.centre_m=[2.2, 0.0, 0.5]");
@@ -93,4 +97,10 @@ fn a_run_that_fails_leaves_no_report_not_even_an_earlier_one() {
     assert!(!output.status.success(), "the unreachable panel was produced");
     assert!(stderr.contains("planning the step I raster") && stderr.contains("out of reach"), "{stderr}");
     assert!(!out.join("report.json").exists(), "a report.json is left in {}", out.display());
+    assert!(!out.join("quality_IV_3").exists(), "the earlier run's map is left in {}", out.display());
+    assert!(out.join("notes.txt").exists(), "the user's file was removed");
+    // What the failed run wrote (the design exports) is listed for the next run to remove.
+    let list = std::fs::read_to_string(out.join(".spraycell-outputs")).expect("the failed run's list");
+    let listed: Vec<&str> = list.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(listed, ["design_gfrc.stl", "design_total.stl"], "{list}");
 }
