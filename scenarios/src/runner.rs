@@ -25,8 +25,12 @@ pub const OUTPUTS_FILE: &str = ".spraycell-outputs";
 /// not make would otherwise read as this run's. So is a `report.json` (a run of a version
 /// without the list, or one that was killed before writing it), so that a run that fails
 /// leaves no report. Entries that no run wrote are left alone. The list is written when
-/// the run ends, whether it finished or failed.
+/// the run ends, whether it finished or failed (not when a signal kills the process: that
+/// run's outputs stay until removed by hand).
 pub fn run_to_dir(scenario: &Scenario, out_dir: &Path, progress: bool, rerun: Option<&Path>) -> Result<Report> {
+    if out_dir.exists() && !out_dir.is_dir() {
+        bail!("the output directory {} exists and is not a directory", out_dir.display());
+    }
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating the output directory {}", out_dir.display()))?;
     remove_earlier_outputs(out_dir)?;
     let path = out_dir.join("report.json");
