@@ -24,9 +24,10 @@ pub const OUTPUTS_FILE: &str = ".spraycell-outputs";
 /// there, named in its [`OUTPUTS_FILE`], are removed first: a map of a check this run does
 /// not make would otherwise read as this run's. So is a `report.json` (a run of a version
 /// without the list, or one that was killed before writing it), so that a run that fails
-/// leaves no report. Entries that no run wrote are left alone. The list is written when
-/// the run ends, whether it finished or failed (not when a signal kills the process: that
-/// run's outputs stay until removed by hand).
+/// leaves no report. Other entries are left alone. The list, written when the run ends
+/// whether it finished or failed, names the entries that appeared in the directory while
+/// it ran (so a file put there meanwhile counts as the run's); a run killed by a signal
+/// writes none, and its outputs stay until removed by hand.
 pub fn run_to_dir(scenario: &Scenario, out_dir: &Path, progress: bool, rerun: Option<&Path>) -> Result<Report> {
     if out_dir.exists() && !out_dir.is_dir() {
         bail!("the output directory {} exists and is not a directory", out_dir.display());
