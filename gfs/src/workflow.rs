@@ -78,6 +78,11 @@ impl Default for WorkflowConfig {
 }
 
 impl WorkflowConfig {
+    /// The checks the workflow asks for after `step` is worked: `(thickness, surface)`.
+    pub fn checks_after(&self, step: ProductionStep) -> (bool, bool) {
+        (step.thickness_checked(), self.surface_checks && step.surface_check().is_some())
+    }
+
     /// Checks the values.
     pub fn validate(&self) -> Result<(), WorkflowError> {
         let bad = |name, value: f64, valid| Err(WorkflowError::Parameter { name, value, valid });
@@ -301,7 +306,7 @@ impl Workflow {
         if matches!(step, ProductionStep::I | ProductionStep::III) && self.iteration == 0 {
             self.layer_applied_s = Some(time_s);
         }
-        let (thickness, surface) = self.checks_of(step);
+        let (thickness, surface) = self.config.checks_after(step);
         self.decide(
             time_s,
             Instruction::Check { step, thickness, surface },
@@ -496,17 +501,13 @@ impl Workflow {
     }
 
     /// The checks that follow the work of `step`.
-    fn checks_of(&self, step: ProductionStep) -> (bool, bool) {
-        (step.thickness_checked(), self.config.surface_checks && step.surface_check().is_some())
-    }
-
     fn recheck(&mut self, time_s: f64, step: ProductionStep, reason: String) -> &Instruction {
         if self.iteration >= self.config.max_iterations {
             let iterations = self.iteration;
             return self.stop(time_s, step, StopReason::NoConvergence { iterations });
         }
         self.iteration += 1;
-        let (thickness, surface) = self.checks_of(step);
+        let (thickness, surface) = self.config.checks_after(step);
         self.decide(time_s, Instruction::Check { step, thickness, surface }, reason);
         &self.current
     }

@@ -230,6 +230,15 @@ pub struct Cell {
     thermal_start_c: f64,
 }
 
+/// A raster planned for the cell: the tool path, the arm's trajectory along it, and the
+/// least clearance of the arm and tool from the obstacles they may not touch (none when
+/// there is no such pair).
+struct Planned {
+    path: robots::RasterPath,
+    trajectory: Trajectory,
+    min_clearance_m: Option<f64>,
+}
+
 impl Cell {
     /// Builds the cell of a scenario.
     pub fn new(scenario: &Scenario) -> Result<Self> {
@@ -422,35 +431,7 @@ impl Cell {
         process: &ProcessSpec,
     ) -> Result<WorkOutcome> {
         let tool = Self::tool(step);
-        let overspray = self.overspray_m(step, setting);
-        let spec = RasterSpec {
-            base_from_patch: self.base_from_panel * Isometry3::translation(0.0, 0.0, self.working_height_m(step)),
-            size_x_m: self.size_m[0],
-            size_y_m: self.size_m[1] + 2.0 * overspray,
-            standoff_m: setting.standoff_m,
-            line_spacing_m: setting.line_spacing_m,
-            run_up_m: self.run_up_m(step),
-        };
-        let region = area.map(|a| {
-            let c = self.base_from_panel.translation.vector;
-            PatchRegion {
-                min_x_m: a.min_x_m - c.x,
-                max_x_m: a.max_x_m - c.x,
-                min_y_m: a.min_y_m - c.y,
-                max_y_m: a.max_y_m - c.y,
-            }
-        });
-        let mut path = raster(&spec, region.as_ref()).context("planning the raster")?;
-        if let (Some(relief), ProductionStep::I | ProductionStep::III) = (&self.relief_m, step) {
-            path = follow_surface(&path, setting.standoff_m, FOLLOW_STEP_M, |x, y| self.relief_at(relief, step, x, y))
-                .context("bending the raster onto the relief")?;
-        }
-        let mut builder = TrajectoryBuilder::new(Arc::clone(&self.robot), tool.clone(), self.joints, MotionLimits::default())
-            .context("starting the motion plan")?;
-        plan_raster(&mut builder, &path, setting.speed_m_per_s, APPROACH_M)
-            .with_context(|| format!("planning the step {} raster", step.name()))?;
-        let trajectory = builder.build();
-        let min_clearance_m = self.clearance(&trajectory, &tool, step)?;
+        let Planned { path, trajectory, min_clearance_m } = self.plan_work(self.joints, step, area, setting)?;
         let mut outcome = WorkOutcome {
             duration_s: trajectory.duration_s(),
             speed_warnings: trajectory.warnings().len(),
@@ -500,6 +481,70 @@ impl Cell {
         self.joints = trajectory.final_joints();
         self.advance(trajectory.duration_s())?;
         Ok(outcome)
+    }
+
+    /// Plans one raster of `step`'s tool from the joints `from`, over the whole panel or
+    /// `area`, at `setting`, and checks it for collisions; nothing moves.
+    fn plan_work(&self, from: [f64; 6], step: ProductionStep, area: Option<Area>, setting: PassSetting) -> Result<Planned> {
+        let tool = Self::tool(step);
+        let overspray = self.overspray_m(step, setting);
+        let spec = RasterSpec {
+            base_from_patch: self.base_from_panel * Isometry3::translation(0.0, 0.0, self.working_height_m(step)),
+            size_x_m: self.size_m[0],
+            size_y_m: self.size_m[1] + 2.0 * overspray,
+            standoff_m: setting.standoff_m,
+            line_spacing_m: setting.line_spacing_m,
+            run_up_m: self.run_up_m(step),
+        };
+        let region = area.map(|a| {
+            let c = self.base_from_panel.translation.vector;
+            PatchRegion {
+                min_x_m: a.min_x_m - c.x,
+                max_x_m: a.max_x_m - c.x,
+                min_y_m: a.min_y_m - c.y,
+                max_y_m: a.max_y_m - c.y,
+            }
+        });
+        let mut path = raster(&spec, region.as_ref()).context("planning the raster")?;
+        if let (Some(relief), ProductionStep::I | ProductionStep::III) = (&self.relief_m, step) {
+            path = follow_surface(&path, setting.standoff_m, FOLLOW_STEP_M, |x, y| self.relief_at(relief, step, x, y))
+                .context("bending the raster onto the relief")?;
+        }
+        let mut builder = TrajectoryBuilder::new(Arc::clone(&self.robot), tool.clone(), from, MotionLimits::default())
+            .context("starting the motion plan")?;
+        plan_raster(&mut builder, &path, setting.speed_m_per_s, APPROACH_M)
+            .with_context(|| format!("planning the step {} raster", step.name()))?;
+        let trajectory = builder.build();
+        let min_clearance_m = self.clearance(&trajectory, &tool, step)?;
+        Ok(Planned { path, trajectory, min_clearance_m })
+    }
+
+    /// Plans, without moving the arm or touching the part, what the production of `steps`
+    /// asks of the robot whatever the checks decide: each step's raster over the whole
+    /// panel at the scenario's stand-off and line spacing, checked for collisions, and,
+    /// after the steps for which `scanned` is true, the joint moves to every scan pose, in
+    /// the run's order from the home configuration. A panel out of the arm's reach, a
+    /// stand-off it cannot hold or a path that collides then fails in a fraction of a
+    /// second, with the message the run would give, instead of after the commissioning.
+    /// Not planned: the corrections (over regions of the panel, at
+    /// `process.spray.correction_standoff_m` where that is set) and the deliberate defects.
+    pub fn preflight(&self, steps: &[ProductionStep], scanned: impl Fn(ProductionStep) -> bool) -> Result<()> {
+        let mut joints = HOME_JOINTS;
+        for &step in steps {
+            let planned = self
+                .plan_work(joints, step, None, self.default_setting(step))
+                .with_context(|| format!("checking the step {} raster before the run", step.name()))?;
+            joints = planned.trajectory.final_joints();
+            if scanned(step) {
+                for pose in self.scan_poses(step) {
+                    joints = self
+                        .plan_flange_move(joints, &pose)
+                        .with_context(|| format!("checking the moves to the scan poses after step {} before the run", step.name()))?
+                        .final_joints();
+                }
+            }
+        }
+        Ok(())
     }
 
     /// How far the raster lines reach beyond the panel's side edges: spraying continues
@@ -705,19 +750,23 @@ impl Cell {
     /// kinematic errors plus fresh repeatability noise) and what the controller reports
     /// (nominal kinematics). The clock is left alone: the caller advances it.
     pub fn move_flange_to(&mut self, base_from_tool0: &Isometry3<f64>) -> Result<FlangeMove> {
-        let mut builder =
-            TrajectoryBuilder::new(Arc::clone(&self.robot), Tool::bare_flange(), self.joints, MotionLimits::default())
-                .context("starting the flange motion")?;
-        builder
-            .joint_move_to_pose(base_from_tool0, SegmentRole::Transit)
-            .context("planning a joint move to a flange pose")?;
-        let motion = builder.build();
+        let motion = self.plan_flange_move(self.joints, base_from_tool0)?;
         self.joints = motion.final_joints();
         Ok(FlangeMove {
             duration_s: motion.duration_s(),
             true_base_from_tool0: self.errors.true_base_from_tool0(&self.joints, &mut self.repeatability_rng),
             reported_base_from_tool0: self.errors.reported_base_from_tool0(&self.joints),
         })
+    }
+
+    /// Plans a joint move of the bare flange from the joints `from` to `base_from_tool0`.
+    fn plan_flange_move(&self, from: [f64; 6], base_from_tool0: &Isometry3<f64>) -> Result<Trajectory> {
+        let mut builder = TrajectoryBuilder::new(Arc::clone(&self.robot), Tool::bare_flange(), from, MotionLimits::default())
+            .context("starting the flange motion")?;
+        builder
+            .joint_move_to_pose(base_from_tool0, SegmentRole::Transit)
+            .context("planning a joint move to a flange pose")?;
+        Ok(builder.build())
     }
 
     /// Puts the arm back in its home configuration (after commissioning, which runs off the
@@ -779,5 +828,19 @@ mod tests {
         // edges, where the nozzle leans out with the dome's flanks.
         let (vertical_share, square_share) = (vertical.rebound_kg / vertical.sprayed_kg, square.rebound_kg / square.sprayed_kg);
         assert!(square_share < vertical_share - 0.003, "rebound: square {square_share:.4}, vertical {vertical_share:.4}");
+    }
+
+    #[test]
+    fn the_plan_before_the_run_finds_a_scan_stand_off_the_arm_cannot_hold() {
+        let all = [ProductionStep::I, ProductionStep::II, ProductionStep::III, ProductionStep::IV];
+        let cell = Cell::new(&Scenario::quickstart().expect("quickstart")).expect("cell");
+        cell.preflight(&all, |_| true).expect("the quickstart's work is within reach");
+        // Scanning from 1.5 m puts the flange 2.1 m up, beyond the IRB4600's reach; the
+        // rasters themselves are fine, so only the scan poses fail, and only where scanned.
+        let far = Override::new("scan.standoff_m", toml::Value::Float(1.5)).expect("key");
+        let cell = Cell::new(&Scenario::load(None, &[far]).expect("scenario")).expect("cell");
+        cell.preflight(&all, |_| false).expect("no scan, no scan pose to reach");
+        let message = format!("{:#}", cell.preflight(&all, |step| step == ProductionStep::III).expect_err("out of reach"));
+        assert!(message.starts_with("checking the moves to the scan poses after step III before the run") && message.contains("out of reach"), "{message}");
     }
 }

@@ -51,11 +51,15 @@ pub struct RunOptions<'a> {
 
 /// Runs the production of `scenario`, writing maps and clouds into `out_dir`: commissioning,
 /// the panel, and the naive baseline and the transfer panel when the scenario asks for them
-/// (in `naive/` and `transfer/`).
+/// (in `naive/` and `transfer/`). First of all the robot's work on both panels is planned
+/// without moving ([`Cell::preflight`]), so that a panel out of reach fails before the
+/// commissioning, not after it.
 pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<Report> {
     let wall = Instant::now();
     let mut report = Report::new(scenario);
     let mut cell = Cell::new(scenario)?;
+    preflight(scenario, &cell)?;
+    preflight_transfer(scenario)?;
     let bar = progress_bar(options.progress);
     bar.set_message("commissioning: calibration, test passes, classifier training");
     let (mut station, commissioning, timing) = commission(scenario, &mut cell, out_dir, &bar)?;
@@ -108,8 +112,7 @@ fn produce(
         rec.log_mould(cell)?;
     }
     let steps = scenario.steps();
-    let config = WorkflowConfig { surface_checks: scenario.classifiers.enabled, ..scenario.gfs.workflow };
-    let mut workflow = Workflow::new(config, cell.clock_s).context("starting the workflow")?;
+    let mut workflow = Workflow::new(workflow_config(scenario), cell.clock_s).context("starting the workflow")?;
     loop {
         let instruction = workflow.instruction().clone();
         match instruction {
@@ -198,6 +201,29 @@ fn produce(
     };
     report.finish(cell, scenario, wall.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// The workflow of `scenario`: its `[gfs.workflow]`, with surface checks when it has
+/// classifiers.
+fn workflow_config(scenario: &Scenario) -> WorkflowConfig {
+    WorkflowConfig { surface_checks: scenario.classifiers.enabled, ..scenario.gfs.workflow }
+}
+
+/// [`preflight`] for the transfer panel, when `scenario` has one.
+fn preflight_transfer(scenario: &Scenario) -> Result<()> {
+    let Some(transfer) = &scenario.transfer else { return Ok(()) };
+    let other = scenario.with_mould(transfer.mould.clone());
+    preflight(&other, &Cell::new(&other)?).context("the transfer panel ([transfer])")
+}
+
+/// [`Cell::preflight`] for the steps `scenario` produces, scanning after those the
+/// workflow checks.
+fn preflight(scenario: &Scenario, cell: &Cell) -> Result<()> {
+    let config = workflow_config(scenario);
+    cell.preflight(&scenario.steps(), |step| {
+        let (thickness, surface) = config.checks_after(step);
+        thickness || surface
+    })
 }
 
 fn record_work(step: ProductionStep, outcome: &WorkOutcome, report: &mut Report) {

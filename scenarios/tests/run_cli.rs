@@ -95,12 +95,13 @@ fn a_run_that_fails_leaves_no_report_not_even_an_earlier_one_nor_the_earlier_run
     let output = spraycell(&set_args(&set), &out);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success(), "the unreachable panel was produced");
-    assert!(stderr.contains("planning the step I raster") && stderr.contains("out of reach"), "{stderr}");
+    // Found by the plan made before the commissioning, with the message the run would give.
+    assert!(stderr.contains("before the run") && stderr.contains("planning the step I raster") && stderr.contains("out of reach"), "{stderr}");
     assert!(!out.join("report.json").exists(), "a report.json is left in {}", out.display());
     assert!(!out.join("quality_IV_3").exists(), "the earlier run's map is left in {}", out.display());
     assert!(out.join("notes.txt").exists(), "the user's file was removed");
-    // What the failed run wrote (the design exports) is listed for the next run to remove.
+    // Nothing was written, so the failed run's list names nothing.
     let list = std::fs::read_to_string(out.join(".spraycell-outputs")).expect("the failed run's list");
-    let listed: Vec<&str> = list.lines().filter(|l| !l.starts_with('#')).collect();
-    assert_eq!(listed, ["design_gfrc.stl", "design_total.stl"], "{list}");
+    assert_eq!(list.lines().filter(|l| !l.starts_with('#')).count(), 0, "{list}");
+    assert_eq!(std::fs::read_dir(&out).expect("out").count(), 2, "only the user's file and the list");
 }
