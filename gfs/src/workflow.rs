@@ -500,7 +500,6 @@ impl Workflow {
         &self.current
     }
 
-    /// The checks that follow the work of `step`.
     fn recheck(&mut self, time_s: f64, step: ProductionStep, reason: String) -> &Instruction {
         if self.iteration >= self.config.max_iterations {
             let iterations = self.iteration;
