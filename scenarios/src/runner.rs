@@ -103,14 +103,16 @@ fn remove_entry(path: &Path) -> std::io::Result<()> {
     }
 }
 
-/// The names of `dir`'s entries (those that are not UTF-8 cannot be a run's: its names are
-/// its own).
+/// The names of `dir`'s entries that can be a run's: its names are its own, UTF-8 on one
+/// line (a name with a line break would read as two names in the list).
 fn entries(dir: &Path) -> Result<BTreeSet<String>> {
     let read = std::fs::read_dir(dir).with_context(|| format!("listing {}", dir.display()))?;
     let mut names = BTreeSet::new();
     for entry in read {
         let entry = entry.with_context(|| format!("listing {}", dir.display()))?;
-        if let Ok(name) = entry.file_name().into_string() {
+        if let Ok(name) = entry.file_name().into_string()
+            && !name.contains(['\n', '\r'])
+        {
             names.insert(name);
         }
     }
@@ -166,12 +168,15 @@ mod tests {
         touch(&root.join("design_gfrc.stl"));
         std::fs::create_dir(root.join("quality_IV_1")).expect("mkdir");
         touch(&root.join("quality_IV_1").join("quality.png"));
+        // Not a run's name: listed, it would read as the names `notes.txt` and `x`.
+        touch(&root.join("notes.txt\nx"));
         record_outputs(root, &before).expect("recording");
         let list = std::fs::read_to_string(root.join(OUTPUTS_FILE)).expect("the list");
         assert_eq!(list.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>(), ["design_gfrc.stl", "quality_IV_1"]);
 
         remove_earlier_outputs(root).expect("removing");
         assert_eq!(entries(root).expect("listing"), BTreeSet::from(["notes.txt".to_string()]));
+        assert!(root.join("notes.txt\nx").exists());
     }
 
     #[test]
