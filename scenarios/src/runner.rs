@@ -33,6 +33,10 @@ pub fn run_to_dir(scenario: &Scenario, out_dir: &Path, progress: bool, rerun: Op
         bail!("the output directory {} exists and is not a directory", out_dir.display());
     }
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating the output directory {}", out_dir.display()))?;
+    // Before the earlier run's outputs go: a mistyped recording path must not cost them.
+    if let Some(dir) = rerun.and_then(Path::parent).filter(|d| !d.as_os_str().is_empty() && !d.is_dir()) {
+        bail!("the Rerun recording's directory {} does not exist", dir.display());
+    }
     remove_earlier_outputs(out_dir)?;
     let path = out_dir.join("report.json");
     remove_entry(&path).with_context(|| format!("removing the earlier run's {}", path.display()))?;

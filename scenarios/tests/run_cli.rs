@@ -58,6 +58,20 @@ fn set_keys_change_the_run_and_the_report_records_them() {
     assert_eq!(steps, ["I"]);
     assert!(report["classification"].as_object().expect("classification").is_empty());
     assert_eq!(report["decisions"].as_array().expect("decisions").len(), 3, "{}", report["decisions"]);
+
+    // A second run into the directory with a mistyped recording path fails before it
+    // removes anything of this run's.
+    let missing = dir.path().join("missing").join("run.rrd");
+    let mut args = set_args(&SMALL);
+    args.extend(["--rerun", missing.to_str().expect("a UTF-8 temp path")]);
+    let output = spraycell(&args, &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success() && stderr.contains("recording's directory") && stderr.contains("does not exist"), "{stderr}");
+    let list = std::fs::read_to_string(out.join(".spraycell-outputs")).expect("the list");
+    for name in list.lines().filter(|l| !l.starts_with('#')) {
+        assert!(out.join(name).exists(), "{name} was removed");
+    }
+    assert!(list.contains("report.json\n"), "{list}");
 }
 
 #[test]
