@@ -57,8 +57,12 @@ pub fn run_to_dir(scenario: &Scenario, out_dir: &Path, progress: bool, rerun: Op
         (Ok(report), Ok(())) => Ok(report),
         (Ok(_), Err(e)) => Err(e),
         // The run's own error is the one to report; the list's is secondary.
-        (Err(e), Ok(())) => Err(e),
-        (Err(e), Err(list)) => Err(e.context(format!("(and the list of its outputs was not written: {list:#})"))),
+        (Err(e), listed) => {
+            if let Err(list) = listed {
+                tracing::warn!("the failed run's list of outputs was not written: {list:#}");
+            }
+            Err(e)
+        }
     }
 }
 
