@@ -59,7 +59,18 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
     let mut report = Report::new(scenario);
     let mut cell = Cell::new(scenario)?;
     preflight(scenario, &cell)?;
-    preflight_transfer(scenario)?;
+    // The transfer panel's cell is built now, to be planned with the first, and kept for its
+    // production.
+    let transfer = scenario
+        .transfer
+        .as_ref()
+        .map(|t| -> Result<(Scenario, Cell)> {
+            let other = scenario.with_mould(t.mould.clone());
+            let cell = Cell::new(&other)?;
+            preflight(&other, &cell).context("the transfer panel ([transfer])")?;
+            Ok((other, cell))
+        })
+        .transpose()?;
     let bar = progress_bar(options.progress);
     bar.set_message("commissioning: calibration, test passes, classifier training");
     let (mut station, commissioning, timing) = commission(scenario, &mut cell, out_dir, &bar)?;
@@ -71,14 +82,14 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
         let naive = scenario.naive_baseline();
         let dir = out_dir.join("naive");
         bar.set_message("naive baseline");
-        let panel = produce_panel(&naive, &mut station, &dir, &bar).context("producing the naive baseline's panel (strategy.compare_naive)")?;
+        let panel = produce_panel(&naive, Cell::new(&naive)?, &mut station, &dir, &bar)
+            .context("producing the naive baseline's panel (strategy.compare_naive)")?;
         report.baseline = Some(report.absorb_panel(panel, &naive));
     }
-    if let Some(transfer) = &scenario.transfer {
-        let other = scenario.with_mould(transfer.mould.clone());
+    if let Some((other, transfer_cell)) = transfer {
         let dir = out_dir.join("transfer");
         bar.set_message("transfer panel");
-        let panel = produce_panel(&other, &mut station, &dir, &bar).context("producing the transfer panel ([transfer])")?;
+        let panel = produce_panel(&other, transfer_cell, &mut station, &dir, &bar).context("producing the transfer panel ([transfer])")?;
         report.transfer = Some(report.absorb_panel(panel, &other));
     }
     bar.finish_and_clear();
@@ -86,11 +97,10 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
     Ok(report)
 }
 
-/// Produces another panel with the commissioned station (its design exported for this
-/// panel's mould) into `dir`.
-fn produce_panel(scenario: &Scenario, station: &mut GfsStation, dir: &Path, bar: &ProgressBar) -> Result<Report> {
+/// Produces another panel, in its fresh `cell`, with the commissioned station (its design
+/// exported for this panel's mould) into `dir`.
+fn produce_panel(scenario: &Scenario, mut cell: Cell, station: &mut GfsStation, dir: &Path, bar: &ProgressBar) -> Result<Report> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let mut cell = Cell::new(scenario)?;
     (station.design_gfrc, station.design_total) = designs(scenario, &cell, dir)?;
     let mut report = Report::new(scenario);
     produce(scenario, &mut cell, station, &mut report, dir, None, bar)?;
@@ -207,13 +217,6 @@ fn produce(
 /// classifiers.
 fn workflow_config(scenario: &Scenario) -> WorkflowConfig {
     WorkflowConfig { surface_checks: scenario.classifiers.enabled, ..scenario.gfs.workflow }
-}
-
-/// [`preflight`] for the transfer panel, when `scenario` has one.
-fn preflight_transfer(scenario: &Scenario) -> Result<()> {
-    let Some(transfer) = &scenario.transfer else { return Ok(()) };
-    let other = scenario.with_mould(transfer.mould.clone());
-    preflight(&other, &Cell::new(&other)?).context("the transfer panel ([transfer])")
 }
 
 /// [`Cell::preflight`] for the steps `scenario` produces, scanning after those the

@@ -27,7 +27,9 @@ pub const OUTPUTS_FILE: &str = ".spraycell-outputs";
 /// leaves no report. Other entries are left alone. The list, written when the run ends
 /// whether it finished or failed, names the entries that appeared in the directory while
 /// it ran (so a file put there meanwhile counts as the run's); a run killed by a signal
-/// writes none, and its outputs stay until removed by hand.
+/// writes none, and its outputs stay until removed by hand. A `rerun` path whose directory
+/// does not exist fails before anything is removed; a recording that cannot be created for
+/// another reason (permissions, a full disk) fails only after.
 pub fn run_to_dir(scenario: &Scenario, out_dir: &Path, progress: bool, rerun: Option<&Path>) -> Result<Report> {
     if out_dir.exists() && !out_dir.is_dir() {
         bail!("the output directory {} exists and is not a directory", out_dir.display());
