@@ -2,10 +2,11 @@
 //!
 //! Link shapes come from the URDF collision geometry, the tool's from [`Tool::collision`]
 //! (attached to tool0). Frames that no joint moves (the base) are left out: their clearance
-//! is a property of the cell layout, and the base stands on the floor. Collision meshes are
-//! not loaded; bodies made of them are listed by [`CollisionModel::unsupported`] and take no
-//! part in the checks. Contacts that belong to the process (a roller on the mould) can be
-//! allowed per body and obstacle. Self-collisions of the arm are not checked.
+//! is a property of the cell layout, and the base stands on the floor. Meshes, of bodies and
+//! of obstacles, are checked as their convex hulls ([`crate::ConvexHull`]), which enclose
+//! them: a concave obstacle such as a mould is better given as the parry shape it is
+//! ([`Obstacles::add_shape`]). Contacts that belong to the process (a roller on the mould)
+//! can be allowed per body and obstacle. Self-collisions of the arm are not checked.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use parry3d_f64::math::Pose;
@@ -21,12 +22,6 @@ use crate::tool::Tool;
 /// Errors of collision queries.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum CollisionError {
-    /// An obstacle was given as a mesh file, which is not loaded.
-    #[error("obstacle '{name}': mesh files are not loaded; build the shape with parry and use Obstacles::add_shape")]
-    MeshObstacle {
-        /// Obstacle name.
-        name: String,
-    },
     /// parry cannot compute the distance between these two shapes.
     #[error("no distance query between body '{body}' and obstacle '{obstacle}' in parry")]
     Unsupported {
@@ -67,13 +62,10 @@ impl Obstacles {
         Self::default()
     }
 
-    /// Adds a primitive shape placed in the base frame.
-    pub fn add(&mut self, name: impl Into<String>, base_from_geometry: &Geometry) -> Result<&mut Self, CollisionError> {
-        let name = name.into();
-        let Some((shape, correction)) = to_parry(&base_from_geometry.shape) else {
-            return Err(CollisionError::MeshObstacle { name });
-        };
-        Ok(self.add_shape(name, base_from_geometry.frame_from_shape * correction, shape))
+    /// Adds a shape placed in the base frame (a mesh as its convex hull).
+    pub fn add(&mut self, name: impl Into<String>, base_from_geometry: &Geometry) -> &mut Self {
+        let (shape, correction) = to_parry(&base_from_geometry.shape);
+        self.add_shape(name, base_from_geometry.frame_from_shape * correction, shape)
     }
 
     /// Adds a box of full edge lengths `size_m` centred at `base_from_box`.
@@ -115,15 +107,6 @@ pub struct PathClearance {
     pub time_s: f64,
 }
 
-/// A body that has geometry the checks cannot use (a mesh).
-#[derive(Clone, Debug, PartialEq)]
-pub struct UnsupportedGeometry {
-    /// Link name.
-    pub body: String,
-    /// Mesh file.
-    pub path: std::path::PathBuf,
-}
-
 #[derive(Clone)]
 struct Body {
     name: String,
@@ -136,7 +119,6 @@ struct Body {
 #[derive(Clone)]
 pub struct CollisionModel {
     bodies: Vec<Body>,
-    unsupported: Vec<UnsupportedGeometry>,
     allowed: Vec<(String, String)>,
 }
 
@@ -147,19 +129,9 @@ impl CollisionModel {
         let frames = robot.chain().frames();
         let mut moving = vec![false; frames.len()];
         let mut bodies = Vec::new();
-        let mut unsupported = Vec::new();
-        let mut add = |name: &str, frame: usize, geometry: &Geometry| match to_parry(&geometry.shape) {
-            Some((shape, correction)) => bodies.push(Body {
-                name: name.to_owned(),
-                frame,
-                frame_from_shape: geometry.frame_from_shape * correction,
-                shape,
-            }),
-            None => {
-                if let Shape::Mesh { path, .. } = &geometry.shape {
-                    unsupported.push(UnsupportedGeometry { body: name.to_owned(), path: path.clone() });
-                }
-            }
+        let mut add = |name: &str, frame: usize, geometry: &Geometry| {
+            let (shape, correction) = to_parry(&geometry.shape);
+            bodies.push(Body { name: name.to_owned(), frame, frame_from_shape: geometry.frame_from_shape * correction, shape });
         };
         for (index, frame) in frames.iter().enumerate() {
             moving[index] = frame.joint.is_some() || frame.parent.is_some_and(|p| moving[p]);
@@ -172,19 +144,13 @@ impl CollisionModel {
         for geometry in &tool.collision {
             add(&tool.name, robot.tool0(), geometry);
         }
-        Self { bodies, unsupported, allowed: Vec::new() }
+        Self { bodies, allowed: Vec::new() }
     }
 
     /// Lets `body` touch `obstacle` (left out of the checks), e.g. the roller and the mould.
     pub fn allow_contact(&mut self, body: impl Into<String>, obstacle: impl Into<String>) -> &mut Self {
         self.allowed.push((body.into(), obstacle.into()));
         self
-    }
-
-    /// Bodies with mesh geometry that the checks skip.
-    #[must_use]
-    pub fn unsupported(&self) -> &[UnsupportedGeometry] {
-        &self.unsupported
     }
 
     /// Smallest clearance at `joints` over all body-obstacle pairs that are not allowed to
@@ -235,17 +201,17 @@ impl CollisionModel {
 }
 
 /// parry shape and the rotation from the URDF convention (cylinders along z) to parry's
-/// (cylinders along y); `None` for meshes.
-fn to_parry(shape: &Shape) -> Option<(SharedShape, Isometry3<f64>)> {
+/// (cylinders along y).
+fn to_parry(shape: &Shape) -> (SharedShape, Isometry3<f64>) {
     let identity = Isometry3::identity();
-    match *shape {
-        Shape::Box { size_m } => Some((SharedShape::cuboid(size_m.x / 2.0, size_m.y / 2.0, size_m.z / 2.0), identity)),
+    match shape {
+        Shape::Box { size_m } => (SharedShape::cuboid(size_m.x / 2.0, size_m.y / 2.0, size_m.z / 2.0), identity),
         Shape::Cylinder { radius_m, length_m } => {
             let y_to_z = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-            Some((SharedShape::cylinder(length_m / 2.0, radius_m), Isometry3::from_parts(Default::default(), y_to_z)))
+            (SharedShape::cylinder(length_m / 2.0, *radius_m), Isometry3::from_parts(Default::default(), y_to_z))
         }
-        Shape::Capsule { radius_m, length_m } => Some((SharedShape::capsule_z(length_m / 2.0, radius_m), identity)),
-        Shape::Sphere { radius_m } => Some((SharedShape::ball(radius_m), identity)),
-        Shape::Mesh { .. } => None,
+        Shape::Capsule { radius_m, length_m } => (SharedShape::capsule_z(length_m / 2.0, *radius_m), identity),
+        Shape::Sphere { radius_m } => (SharedShape::ball(*radius_m), identity),
+        Shape::Mesh { hull, .. } => (hull.shape().clone(), identity),
     }
 }

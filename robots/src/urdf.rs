@@ -6,8 +6,8 @@
 //! `velocity` (required on revolute and prismatic joints, `velocity` also on continuous
 //! ones, because motions are timed against it). The movable joints must lie on one path from
 //! the root; side branches of fixed joints only (extra frames) are kept as frames.
-//! Collision geometry (box, cylinder, capsule, sphere, mesh) is read; visual geometry is
-//! ignored. Mesh references are resolved by [`crate::mesh_path`] rules, never with ROS.
+//! Collision geometry (box, cylinder, capsule, sphere, mesh) is read, meshes as their convex
+//! hulls ([`crate::ConvexHull`]); visual geometry is ignored. Mesh references are resolved by [`crate::mesh_path`] rules, never with ROS.
 //! Xacro files are refused with the command that expands them.
 
 use std::collections::HashMap;
@@ -18,7 +18,7 @@ use thiserror::Error;
 
 use crate::chain::{Chain, Frame, Joint, JointKind, JointLimits, SkippedMesh};
 use crate::geometry::{Geometry, Shape};
-use crate::mesh_path;
+use crate::{mesh_file, mesh_path};
 
 /// Label used in errors for URDF text that did not come from a file.
 const STRING_SOURCE: &str = "<urdf string>";
@@ -78,6 +78,18 @@ pub enum UrdfError {
         uri: String,
         /// Candidate paths that were tried.
         searched: Vec<PathBuf>,
+    },
+    /// A collision mesh was found but cannot be used.
+    #[error("{file}: link '{link}': collision mesh {} {reason}", .path.display())]
+    MeshUnusable {
+        /// The file.
+        file: String,
+        /// The link.
+        link: String,
+        /// The mesh file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
     },
 }
 
@@ -435,7 +447,12 @@ impl Loader<'_> {
                         return Err(self.invalid(element, format!("mesh scale {:?} must be positive", scale.as_slice())));
                     }
                     match mesh_path::resolve(filename, self.options.base_dir.as_deref(), &self.options.package_dirs) {
-                        Ok(path) => Shape::Mesh { path, scale },
+                        Ok(path) => match mesh_file::read_hull(&path, &scale) {
+                            Ok(hull) => Shape::Mesh { path, scale, hull },
+                            Err(reason) => {
+                                return Err(UrdfError::MeshUnusable { file: self.file.to_owned(), link: link.name.clone(), path, reason });
+                            }
+                        },
                         Err(searched) => match self.options.missing_meshes {
                             MissingMeshes::Error => {
                                 return Err(UrdfError::MeshNotFound {

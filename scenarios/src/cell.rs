@@ -243,7 +243,13 @@ impl Cell {
     /// Builds the cell of a scenario.
     pub fn new(scenario: &Scenario) -> Result<Self> {
         let seed = scenario.scenario.seed;
-        let robot = Arc::new(Robot::irb4600_60_205().context("loading the bundled IRB4600 URDF")?);
+        let robot = Arc::new(match &scenario.robot.urdf {
+            Some(urdf) => {
+                let path = scenario.dir.join(urdf);
+                Robot::from_urdf_file(&path).with_context(|| format!("loading the robot from {} (robot.urdf)", path.display()))?
+            }
+            None => Robot::irb4600_60_205().context("loading the bundled IRB4600 URDF")?,
+        });
         let spec = if scenario.robot.pose_errors {
             PoseErrorSpec::default()
         } else {
@@ -842,5 +848,38 @@ mod tests {
         cell.preflight(&all, |_| false).expect("no scan, no scan pose to reach");
         let message = format!("{:#}", cell.preflight(&all, |step| step == ProductionStep::III).expect_err("out of reach"));
         assert!(message.starts_with("checking the moves to the scan poses after step III before the run") && message.contains("out of reach"), "{message}");
+    }
+    #[test]
+    fn a_scenario_arm_from_its_own_urdf_is_planned_and_checked_with_its_collision_meshes() {
+        // The bundled arm with link_3's collision box as the robots crate's 0.1 m cube mesh
+        // scaled to the box: the same arm, so the same plans and clearances.
+        let dir = tempfile::tempdir().expect("tempdir");
+        let cube = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tests/data/fake_pkg/meshes/arm.stl");
+        let box_ = r#"<box size="0.42 0.3 0.36"/>"#;
+        let urdf = robots::IRB4600_60_205_URDF.replace(box_, &format!(r#"<mesh filename="{}" scale="4.2 3 3.6"/>"#, cube.display()));
+        assert_ne!(urdf, robots::IRB4600_60_205_URDF);
+        std::fs::write(dir.path().join("arm.urdf"), urdf).expect("write the urdf");
+        let with = |file: &str| {
+            let mut scenario = Scenario::quickstart().expect("quickstart");
+            scenario.dir = dir.path().to_path_buf();
+            scenario.robot.urdf = Some(file.into());
+            scenario
+        };
+        let bundled = Cell::new(&Scenario::quickstart().expect("quickstart")).expect("cell");
+        let own = Cell::new(&with("arm.urdf")).expect("cell from the urdf");
+        for step in [ProductionStep::I, ProductionStep::II] {
+            let plan = |cell: &Cell| cell.plan_work(HOME_JOINTS, step, None, cell.default_setting(step)).expect("plans");
+            let (a, b) = (plan(&bundled), plan(&own));
+            assert_eq!(a.trajectory.final_joints(), b.trajectory.final_joints());
+            let (a, b) = (a.min_clearance_m.expect("pairs"), b.min_clearance_m.expect("pairs"));
+            assert!((a - b).abs() < 1e-6, "step {}: {a} vs {b}", step.name());
+        }
+        // A file that is not there, and one that is not a six-axis arm, are errors naming it.
+        std::fs::write(dir.path().join("one_joint.urdf"), r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="continuous"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit effort="0" velocity="1"/></joint></robot>"#)
+            .expect("write");
+        for file in ["absent.urdf", "one_joint.urdf"] {
+            let message = format!("{:#}", Cell::new(&with(file)).err().expect(file));
+            assert!(message.contains(&dir.path().join(file).display().to_string()) && message.contains("robot.urdf"), "{message}");
+        }
     }
 }

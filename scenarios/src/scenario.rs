@@ -461,11 +461,18 @@ pub struct RobotSpec {
     /// Whether the arm is uncalibrated: its true pose differs from the reported one by the
     /// error model (about 0.5 mm absolute, 0.06 mm repeatability).
     pub pose_errors: bool,
+    /// The arm's URDF, relative to the scenario file (default: the bundled ABB IRB
+    /// 4600-60/2.05): a six-axis arm of OPW kinematics with a `tool0` frame, e.g. a cell's
+    /// own description of its arm. Its collision geometry is what the cell's checks use:
+    /// boxes, cylinders, capsules and spheres, and STL or OBJ meshes as their convex hulls
+    /// (`package://` references resolve through `ROS_PACKAGE_PATH` or the file's
+    /// directories, without ROS).
+    pub urdf: Option<PathBuf>,
 }
 
 impl Default for RobotSpec {
     fn default() -> Self {
-        Self { pose_errors: true }
+        Self { pose_errors: true, urdf: None }
     }
 }
 

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Vector3};
 use robots::motion::SegmentRole;
-use robots::{CollisionModel, Geometry, MotionLimits, Obstacles, Shape, Tool, TrajectoryBuilder};
+use robots::{CollisionModel, Geometry, MotionLimits, Obstacles, Robot, Shape, Tool, TrajectoryBuilder};
 
 use crate::irb4600;
 
@@ -34,14 +34,54 @@ fn base_is_not_checked_and_the_column_clears_the_floor() {
     let model = CollisionModel::new(&robot, &Tool::bare_flange());
     let mut obstacles = Obstacles::new();
     obstacles
-        .add("floor", &Geometry::new(Isometry3::translation(0.0, 0.0, -0.05), Shape::Box { size_m: Vector3::new(10.0, 10.0, 0.1) }))
-        .expect("box");
+        .add("floor", &Geometry::new(Isometry3::translation(0.0, 0.0, -0.05), Shape::Box { size_m: Vector3::new(10.0, 10.0, 0.1) }));
     let clearance = model.clearance(&robot, &[0.0; 6], &obstacles).expect("query").expect("pairs");
     // The link_1 column starts 0.2 m above the floor (its collision cylinder: z 0.205 m).
     assert_eq!(clearance.body, "link_1");
     assert!((clearance.distance_m - 0.205).abs() < 1e-9, "{clearance:?}");
-    let mesh = Geometry::new(Isometry3::identity(), Shape::Mesh { path: "mould.stl".into(), scale: Vector3::repeat(1.0) });
-    assert!(obstacles.add("mould", &mesh).is_err());
+}
+
+/// The bundled URDF with link_3's collision box (0.42 x 0.3 x 0.36 m) given as the 0.1 m
+/// cube fixture scaled to the same size.
+fn irb4600_with_a_mesh_link(dir: &std::path::Path) -> Robot {
+    let cube = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fake_pkg/meshes/arm.stl");
+    let box_ = r#"<box size="0.42 0.3 0.36"/>"#;
+    assert_eq!(robots::IRB4600_60_205_URDF.matches(box_).count(), 1);
+    let urdf = robots::IRB4600_60_205_URDF.replace(box_, &format!(r#"<mesh filename="{}" scale="4.2 3 3.6"/>"#, cube.display()));
+    let path = dir.join("irb4600_mesh_link_3.urdf");
+    std::fs::write(&path, urdf).expect("write the urdf");
+    Robot::from_urdf_file(&path).expect("loads")
+}
+
+#[test]
+fn a_mesh_link_is_checked_as_the_shape_it_encloses() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (primitive, meshed) = (irb4600(), irb4600_with_a_mesh_link(dir.path()));
+    let mut obstacles = Obstacles::new();
+    obstacles.add("floor", &Geometry::new(Isometry3::translation(0.0, 0.0, -0.05), Shape::Box { size_m: Vector3::new(10.0, 10.0, 0.1) }));
+    obstacles.add_box("wall", Isometry3::translation(1.6, 0.0, 1.0), Vector3::new(0.2, 3.0, 3.0));
+    let (a, b) = (CollisionModel::new(&primitive, &Tool::bare_flange()), CollisionModel::new(&meshed, &Tool::bare_flange()));
+    let mut rng = crate::rng(3);
+    let mut link_3_closest = 0;
+    for _ in 0..40 {
+        let joints = crate::random_joints(&primitive, &mut rng);
+        let (ca, cb) = (a.clearance(&primitive, &joints, &obstacles).expect("query"), b.clearance(&meshed, &joints, &obstacles).expect("query"));
+        let (ca, cb) = (ca.expect("pairs"), cb.expect("pairs"));
+        assert_eq!(ca.body, cb.body, "{joints:?}");
+        assert!((ca.distance_m - cb.distance_m).abs() < 1e-6, "{joints:?}: {ca:?} vs {cb:?}");
+        link_3_closest += usize::from(ca.body == "link_3");
+    }
+    assert!(link_3_closest > 0, "no configuration put link_3 closest: the test compares nothing");
+    // As an obstacle, a mesh is its hull too.
+    let link_3 = &meshed.chain().frames()[meshed.chain().frame_index("link_3").expect("link_3")].collision[0];
+    assert!(matches!(link_3.shape, Shape::Mesh { .. }), "{link_3:?}");
+    let mut as_mesh = Obstacles::new();
+    as_mesh.add("block", &Geometry::new(Isometry3::translation(2.0, 0.0, 0.5), link_3.shape.clone()));
+    let mut as_box = Obstacles::new();
+    as_box.add_box("block", Isometry3::translation(2.0, 0.0, 0.5), Vector3::new(0.42, 0.3, 0.36));
+    let model = CollisionModel::new(&primitive, &Tool::spray_nozzle());
+    let (m, x) = (model.clearance(&primitive, &[0.0; 6], &as_mesh).expect("query").expect("pairs"), model.clearance(&primitive, &[0.0; 6], &as_box).expect("query").expect("pairs"));
+    assert!((m.distance_m - x.distance_m).abs() < 1e-6, "{m:?} vs {x:?}");
 }
 
 #[test]
