@@ -74,6 +74,18 @@ impl Obstacles {
         self.add_shape(name, base_from_box, SharedShape::cuboid(half.x, half.y, half.z))
     }
 
+    /// Adds one obstacle made of many boxes, each of full edge lengths `size_m` centred at
+    /// `base_from_box` (a parry compound: queries visit only the boxes near a body), e.g. a
+    /// relief as columns. Adds nothing when `boxes` is empty.
+    pub fn add_boxes(&mut self, name: impl Into<String>, boxes: impl IntoIterator<Item = (Isometry3<f64>, Vector3<f64>)>) -> &mut Self {
+        let parts: Vec<(Pose, SharedShape)> =
+            boxes.into_iter().map(|(pose, size)| (Pose::from(pose), SharedShape::cuboid(size.x / 2.0, size.y / 2.0, size.z / 2.0))).collect();
+        if parts.is_empty() {
+            return self;
+        }
+        self.add_shape(name, Isometry3::identity(), SharedShape::compound(parts))
+    }
+
     /// Adds any parry shape.
     pub fn add_shape(&mut self, name: impl Into<String>, base_from_shape: Isometry3<f64>, shape: SharedShape) -> &mut Self {
         self.items.push(Obstacle { name: name.into(), base_from_shape, shape });
@@ -115,6 +127,13 @@ struct Body {
     shape: SharedShape,
 }
 
+impl Body {
+    fn new(name: &str, frame: usize, geometry: &Geometry) -> Self {
+        let (shape, correction) = to_parry(&geometry.shape);
+        Self { name: name.to_owned(), frame, frame_from_shape: geometry.frame_from_shape * correction, shape }
+    }
+}
+
 /// The robot's collision bodies (see the module docs).
 #[derive(Clone)]
 pub struct CollisionModel {
@@ -129,10 +148,7 @@ impl CollisionModel {
         let frames = robot.chain().frames();
         let mut moving = vec![false; frames.len()];
         let mut bodies = Vec::new();
-        let mut add = |name: &str, frame: usize, geometry: &Geometry| {
-            let (shape, correction) = to_parry(&geometry.shape);
-            bodies.push(Body { name: name.to_owned(), frame, frame_from_shape: geometry.frame_from_shape * correction, shape });
-        };
+        let mut add = |name: &str, frame: usize, geometry: &Geometry| bodies.push(Body::new(name, frame, geometry));
         for (index, frame) in frames.iter().enumerate() {
             moving[index] = frame.joint.is_some() || frame.parent.is_some_and(|p| moving[p]);
             if moving[index] {
@@ -145,6 +161,14 @@ impl CollisionModel {
             add(&tool.name, robot.tool0(), geometry);
         }
         Self { bodies, allowed: Vec::new() }
+    }
+
+    /// Adds a body of `geometry` (in tool0) on tool0 besides the tool, e.g. the camera rig
+    /// of the end-effector, reported under `name`.
+    pub fn attach(&mut self, robot: &Robot, name: impl Into<String>, geometry: &[Geometry]) -> &mut Self {
+        let name = name.into();
+        self.bodies.extend(geometry.iter().map(|g| Body::new(&name, robot.tool0(), g)));
+        self
     }
 
     /// Lets `body` touch `obstacle` (left out of the checks), e.g. the roller and the mould.

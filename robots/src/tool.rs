@@ -134,6 +134,23 @@ impl CameraRig {
     /// Azimuths of cam0..cam3 about tool0 z, from tool0 x (degrees).
     pub const AZIMUTHS_DEG: [f64; 4] = [45.0, 135.0, 225.0, 315.0];
 
+    /// Size of each camera's housing (m): x, y across the optical axis, z along it behind the
+    /// front face. Assumption: a 60 mm square industrial ToF camera in its IP67 housing
+    /// (Helios2 class), 80 mm deep with its connectors.
+    pub const HOUSING_SIZE_M: [f64; 3] = [0.06, 0.06, 0.08];
+
+    /// The cameras' housings as collision geometry in tool0: a box per camera behind its
+    /// optical frame (whose origin lies on the housing's front face, as LUCID's Helios
+    /// cameras define their depth origin).
+    #[must_use]
+    pub fn collision(&self) -> Vec<Geometry> {
+        let [x, y, z] = Self::HOUSING_SIZE_M;
+        self.cameras
+            .iter()
+            .map(|c| Geometry::new(c.tool0_from_camera * Isometry3::translation(0.0, 0.0, -z / 2.0), Shape::Box { size_m: Vector3::new(x, y, z) }))
+            .collect()
+    }
+
     /// The default four-camera rig described above.
     #[must_use]
     pub fn four_around_tool() -> Self {

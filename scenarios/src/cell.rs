@@ -207,7 +207,10 @@ pub struct Cell {
     process_rng: ChaCha8Rng,
     acquisition_seed: u64,
     acquisitions: u64,
+    /// Table, floor and the mould with the part on it (see [`mould_obstacle`]).
     obstacles: Obstacles,
+    /// The camera rig's housings on tool0, present whatever the tool.
+    rig_collision: Vec<robots::Geometry>,
     joints: [f64; 6],
     /// The material on the mould (the process model's true state).
     pub material: MaterialState,
@@ -289,11 +292,9 @@ impl Cell {
         let material = MaterialState::new(mould, scenario.material.clone(), 0.0, sim::rng::sub_seed(seed, "material"))
             .context("creating the material state")?;
         let camera = scenario.scan.camera.config().context("configuring the ToF cameras")?;
-        let mounts: Vec<(String, Isometry3<f64>)> = CameraRig::four_around_tool()
-            .cameras
-            .into_iter()
-            .map(|c| (c.name, c.tool0_from_camera))
-            .collect();
+        let rig_design = CameraRig::four_around_tool();
+        let rig_collision = rig_design.collision();
+        let mounts: Vec<(String, Isometry3<f64>)> = rig_design.cameras.into_iter().map(|c| (c.name, c.tool0_from_camera)).collect();
         let mount_error = if scenario.scan.mount_errors {
             sim::tof::MountError::default()
         } else {
@@ -314,6 +315,9 @@ impl Cell {
             Vector3::new(size_m[0] + 0.2, size_m[1] + 0.2, 0.1),
         );
         obstacles.add_box("floor", Isometry3::translation(0.0, 0.0, -0.05), Vector3::new(6.0, 6.0, 0.1));
+        let design = &scenario.design;
+        let part_allowance_m = design.gfrc_thickness_m + design.concrete_thickness_m + design.tolerance_high_m;
+        obstacles.add_boxes("mould", mould_obstacle(material.mould(), table_top, part_allowance_m));
         let thickness_cosines = scenario.design.model().thickness_cosines(material.mould());
         let relief_m = scenario.process.spray.follow_relief_m.map(|sigma| material.mould().smoothed_height_m(sigma));
         Ok(Self {
@@ -324,6 +328,7 @@ impl Cell {
             acquisition_seed: sim::rng::sub_seed(seed, "acquisition"),
             acquisitions: 0,
             obstacles,
+            rig_collision,
             joints: HOME_JOINTS,
             material,
             rig,
@@ -521,7 +526,8 @@ impl Cell {
         plan_raster(&mut builder, &path, setting.speed_m_per_s, APPROACH_M)
             .with_context(|| format!("planning the step {} raster", step.name()))?;
         let trajectory = builder.build();
-        let min_clearance_m = self.clearance(&trajectory, &tool, step)?;
+        let pressing = matches!(step, ProductionStep::II | ProductionStep::IV);
+        let min_clearance_m = self.clearance(&trajectory, &tool, pressing, &format!("the step {} trajectory", step.name()))?;
         Ok(Planned { path, trajectory, min_clearance_m })
     }
 
@@ -544,7 +550,7 @@ impl Cell {
             if scanned(step) {
                 for pose in self.scan_poses(step) {
                     joints = self
-                        .plan_flange_move(joints, &pose)
+                        .plan_flange_move(joints, &pose, &Self::tool(step))
                         .with_context(|| format!("checking the moves to the scan poses after step {} before the run", step.name()))?
                         .final_joints();
                 }
@@ -604,25 +610,24 @@ impl Cell {
         Ok(passes)
     }
 
-    fn clearance(&self, trajectory: &Trajectory, tool: &Tool, step: ProductionStep) -> Result<Option<f64>> {
+    /// The least clearance along `trajectory` of the arm, `tool` and the camera rig from the
+    /// cell's obstacles; an error naming `what`, the bodies and the time where any two touch.
+    /// A `pressing` tool (a roller or trowel at work) may touch the part and the table under
+    /// it; nothing else may.
+    fn clearance(&self, trajectory: &Trajectory, tool: &Tool, pressing: bool, what: &str) -> Result<Option<f64>> {
         let mut model = CollisionModel::new(&self.robot, tool);
-        if matches!(step, ProductionStep::II | ProductionStep::IV) {
-            // Line tools press on the part by design; the table stays an obstacle for the arm.
-            model.allow_contact(tool.name.clone(), "table");
+        model.attach(&self.robot, "camera_rig", &self.rig_collision);
+        if pressing {
+            model.allow_contact(tool.name.clone(), "table").allow_contact(tool.name.clone(), "mould");
         }
         let clearance = model
             .trajectory_clearance(trajectory, &self.obstacles, 0.05)
             .context("checking the trajectory for collisions")?;
+        // parry's distance is 0 for shapes that touch or overlap.
         if let Some(c) = &clearance
-            && c.clearance.distance_m < 0.0
+            && c.clearance.distance_m <= 0.0
         {
-            bail!(
-                "the step {} trajectory collides: {} meets {} at t = {:.2} s",
-                step.name(),
-                c.clearance.body,
-                c.clearance.obstacle,
-                c.time_s
-            );
+            bail!("{what} collides: {} meets {} at t = {:.2} s", c.clearance.body, c.clearance.obstacle, c.time_s);
         }
         Ok(clearance.map(|c| c.clearance.distance_m))
     }
@@ -699,7 +704,7 @@ impl Cell {
         let mut views = Vec::with_capacity(poses.len() * self.rig.cameras.len());
         for base_from_tool0 in &poses {
             let FlangeMove { duration_s, true_base_from_tool0: true_tool0, reported_base_from_tool0: reported } =
-                self.move_flange_to(base_from_tool0).context("moving to a scan pose")?;
+                self.move_flange_to(base_from_tool0, &Self::tool(step)).context("moving to a scan pose")?;
             self.advance(duration_s + SETTLE_S)?;
             let surface = self.material.surface(self.clock_s);
             let mut scene = Scene::with_surface(&surface);
@@ -752,11 +757,11 @@ impl Cell {
     }
 
     /// Moves the true robot to the flange pose `base_from_tool0` (a joint move from where it
-    /// is, bare flange) and returns the motion time, where tool0 really is (the arm's
+    /// is with `tool` mounted, checked for collisions) and returns the motion time, where tool0 really is (the arm's
     /// kinematic errors plus fresh repeatability noise) and what the controller reports
     /// (nominal kinematics). The clock is left alone: the caller advances it.
-    pub fn move_flange_to(&mut self, base_from_tool0: &Isometry3<f64>) -> Result<FlangeMove> {
-        let motion = self.plan_flange_move(self.joints, base_from_tool0)?;
+    pub fn move_flange_to(&mut self, base_from_tool0: &Isometry3<f64>, tool: &Tool) -> Result<FlangeMove> {
+        let motion = self.plan_flange_move(self.joints, base_from_tool0, tool)?;
         self.joints = motion.final_joints();
         Ok(FlangeMove {
             duration_s: motion.duration_s(),
@@ -765,14 +770,18 @@ impl Cell {
         })
     }
 
-    /// Plans a joint move of the bare flange from the joints `from` to `base_from_tool0`.
-    fn plan_flange_move(&self, from: [f64; 6], base_from_tool0: &Isometry3<f64>) -> Result<Trajectory> {
+    /// Plans a joint move from the joints `from` to the flange pose `base_from_tool0` with
+    /// `tool` mounted, checked for collisions of the arm, the tool and the camera rig.
+    fn plan_flange_move(&self, from: [f64; 6], base_from_tool0: &Isometry3<f64>, tool: &Tool) -> Result<Trajectory> {
+        // The target is the flange's pose, so the plan is the bare flange's.
         let mut builder = TrajectoryBuilder::new(Arc::clone(&self.robot), Tool::bare_flange(), from, MotionLimits::default())
             .context("starting the flange motion")?;
         builder
             .joint_move_to_pose(base_from_tool0, SegmentRole::Transit)
             .context("planning a joint move to a flange pose")?;
-        Ok(builder.build())
+        let trajectory = builder.build();
+        self.clearance(&trajectory, tool, false, "the joint move")?;
+        Ok(trajectory)
     }
 
     /// Puts the arm back in its home configuration (after commissioning, which runs off the
@@ -788,6 +797,38 @@ impl Cell {
 
 fn mean(values: &[f32]) -> f64 {
     values.iter().map(|&v| f64::from(v)).sum::<f64>() / values.len().max(1) as f64
+}
+
+/// Side of the columns the mould obstacle is made of, metres.
+const MOULD_COLUMN_M: f64 = 0.02;
+
+/// The mould with the part on it as an obstacle, base frame, as boxes for
+/// [`Obstacles::add_boxes`]: square columns of [`MOULD_COLUMN_M`] from the table top up to
+/// the highest mould point under each, raised by `allowance_m` (the thickest part the design
+/// allows). Columns are solid, so a body that passes into the relief between two samples of a
+/// trajectory still reads as touching it, and their tops lie above the part, so a clearance
+/// to them is never more than to the part.
+fn mould_obstacle(mould: &sim::mould::Mould, table_top_m: f64, allowance_m: f64) -> Vec<(Isometry3<f64>, Vector3<f64>)> {
+    let grid = mould.grid();
+    let per_column = ((MOULD_COLUMN_M / grid.cell_m).round() as usize).max(1);
+    let heights = mould.height_m();
+    let mut columns = Vec::new();
+    for y0 in (0..grid.ny).step_by(per_column) {
+        for x0 in (0..grid.nx).step_by(per_column) {
+            let (x1, y1) = ((x0 + per_column).min(grid.nx), (y0 + per_column).min(grid.ny));
+            let top = (y0..y1).flat_map(|iy| (x0..x1).map(move |ix| heights[iy * grid.nx + ix])).fold(f32::NEG_INFINITY, f32::max);
+            let top_m = grid.origin_m.z + f64::from(top) + allowance_m;
+            // The cells' centres x0..x1 - 1 lie half a cell inside the column's sides.
+            let (lo_x, hi_x) = (grid.x_m(x0) - 0.5 * grid.cell_m, grid.x_m(x1 - 1) + 0.5 * grid.cell_m);
+            let (lo_y, hi_y) = (grid.y_m(y0) - 0.5 * grid.cell_m, grid.y_m(y1 - 1) + 0.5 * grid.cell_m);
+            let height = (top_m - table_top_m).max(grid.cell_m);
+            columns.push((
+                Isometry3::translation(0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y), table_top_m + 0.5 * height),
+                Vector3::new(hi_x - lo_x, hi_y - lo_y, height),
+            ));
+        }
+    }
+    columns
 }
 
 fn min(values: &[f32]) -> f64 {
@@ -849,6 +890,30 @@ mod tests {
         let message = format!("{:#}", cell.preflight(&all, |step| step == ProductionStep::III).expect_err("out of reach"));
         assert!(message.starts_with("checking the moves to the scan poses after step III before the run") && message.contains("out of reach"), "{message}");
     }
+    #[test]
+    fn the_plan_before_the_run_finds_the_nozzle_and_the_cameras_in_a_peak_of_the_mould() {
+        // The quickstart panel with one cone 0.25 m high (0.7-1.3 x) in its middle, sprayed
+        // from 0.15 m: the nozzle meets the part over the peak. Compacting it, the roller may
+        // press on the part, but the arm and the camera rig (0.18 m above the working plane)
+        // may not touch it.
+        let value = |key: &str, v: toml::Value| Override::new(key, v).expect("key");
+        let overrides = [
+            value("mould.kind", toml::Value::String("irregular".into())),
+            value("mould.irregular.rms_height_m", toml::Value::Float(0.0)),
+            value("mould.irregular.peak_count", toml::Value::Integer(1)),
+            value("mould.irregular.peak_height_m", toml::Value::Float(0.25)),
+            value("mould.irregular.peak_radius_m", toml::Value::Float(0.1)),
+            value("mould.irregular.valley_count", toml::Value::Integer(0)),
+            value("process.spray.standoff_m", toml::Value::Float(0.15)),
+            value("process.spray.line_spacing_m", toml::Value::Float(0.05)),
+        ];
+        let cell = Cell::new(&Scenario::load(None, &overrides).expect("scenario")).expect("cell");
+        let message = format!("{:#}", cell.preflight(&[ProductionStep::I], |_| false).expect_err("the nozzle meets the peak"));
+        assert!(message.contains("the step I trajectory collides: spray_nozzle meets mould"), "{message}");
+        let message = format!("{:#}", cell.preflight(&[ProductionStep::II], |_| false).expect_err("the rig meets the peak"));
+        assert!(message.contains("the step II trajectory collides: camera_rig meets mould"), "{message}");
+    }
+
     #[test]
     fn a_scenario_arm_from_its_own_urdf_is_planned_and_checked_with_its_collision_meshes() {
         // The bundled arm with link_3's collision box as the robots crate's 0.1 m cube mesh

@@ -276,7 +276,7 @@ pub fn calibrate_hand_eye(
         let mut flange = Vec::with_capacity(camera_poses.len());
         for world_from_camera in &camera_poses {
             let world_from_tool0 = world_from_camera * nominal.inverse();
-            if let Ok(m) = cell.move_flange_to(&world_from_tool0) {
+            if let Ok(m) = cell.move_flange_to(&world_from_tool0, &robots::Tool::bare_flange()) {
                 flange.push(m);
             }
         }

@@ -325,7 +325,10 @@ pub struct MaterialReport {
 pub struct RobotReport {
     /// Linear moves that could not reach their requested speed.
     pub speed_warnings: usize,
-    /// Smallest clearance to the cell's obstacles, metres.
+    /// Smallest clearance over the work's rasters of the arm, the tool and the camera rig to
+    /// the cell's obstacles (the floor, the table and the mould with the part at its
+    /// greatest design thickness), metres; a roller's or trowel's own contact with the part
+    /// and the table is left out, as they press on it.
     pub min_clearance_m: Option<f64>,
 }
 

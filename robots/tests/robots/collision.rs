@@ -101,3 +101,21 @@ fn trajectory_clearance_finds_the_closest_approach() {
     assert!((along.time_s - trajectory.duration_s() / 2.0).abs() < 0.02, "{along:?}");
     assert!(model.trajectory_clearance(&trajectory, &obstacles, 0.0).is_err());
 }
+
+#[test]
+fn the_camera_housings_are_a_body_on_tool0() {
+    let robot = irb4600();
+    let rig = robots::CameraRig::four_around_tool();
+    // A ball of 10 mm radius on cam0's optical axis, 50 mm in front of its housing's face.
+    let base_from_tool0 = robot.base_from_tool0(&[0.0; 6]);
+    let centre = base_from_tool0 * rig.cameras[0].tool0_from_camera * nalgebra::Point3::new(0.0, 0.0, 0.05);
+    let mut obstacles = Obstacles::new();
+    obstacles.add("ball", &Geometry::new(Isometry3::translation(centre.x, centre.y, centre.z), Shape::Sphere { radius_m: 0.01 }));
+    let mut model = CollisionModel::new(&robot, &Tool::bare_flange());
+    let without = model.clearance(&robot, &[0.0; 6], &obstacles).expect("query").expect("pairs");
+    assert_ne!(without.body, "camera_rig");
+    model.attach(&robot, "camera_rig", &rig.collision());
+    let with = model.clearance(&robot, &[0.0; 6], &obstacles).expect("query").expect("pairs");
+    assert_eq!(with.body, "camera_rig");
+    assert!((with.distance_m - 0.04).abs() < 1e-9, "{with:?}");
+}
