@@ -10,6 +10,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use parry3d_f64::math::Pose;
+use parry3d_f64::query::ClosestPoints;
 use parry3d_f64::shape::SharedShape;
 use thiserror::Error;
 
@@ -134,6 +135,11 @@ impl Body {
     }
 }
 
+/// Slack of the bounded queries that skip a pair (m): a pair is measured exactly unless
+/// parry finds it farther than the bound by more than this, so rounding in its bounded
+/// query never hides the closest pair.
+const PRUNE_MARGIN_M: f64 = 1e-6;
+
 /// The robot's collision bodies (see the module docs).
 #[derive(Clone)]
 pub struct CollisionModel {
@@ -180,6 +186,20 @@ impl CollisionModel {
     /// Smallest clearance at `joints` over all body-obstacle pairs that are not allowed to
     /// touch; `None` when there is no pair to check.
     pub fn clearance(&self, robot: &Robot, joints: &[f64; 6], obstacles: &Obstacles) -> Result<Option<Clearance>, CollisionError> {
+        Ok(self.closest_within(robot, joints, obstacles, f64::INFINITY)?.map(|(distance_m, b, o)| Clearance {
+            distance_m,
+            body: self.bodies[b].name.clone(),
+            obstacle: obstacles.items[o].name.clone(),
+        }))
+    }
+
+    /// The closest body-obstacle pair at `joints` and its distance, if that distance is at
+    /// most `bound`; the first such pair in body-then-obstacle order on ties, as
+    /// [`Self::clearance`] reports it. A pair is measured exactly only when parry's bounded
+    /// query (which prunes on bounding volumes, and the compound obstacles' trees) finds it
+    /// within the bound found so far, so a trajectory's samples far from its closest
+    /// approach cost little.
+    fn closest_within(&self, robot: &Robot, joints: &[f64; 6], obstacles: &Obstacles, bound: f64) -> Result<Option<(f64, usize, usize)>, CollisionError> {
         let poses = robot.chain().fk(joints)?;
         let mut best: Option<(f64, usize, usize)> = None;
         for (b, body) in self.bodies.iter().enumerate() {
@@ -189,19 +209,22 @@ impl CollisionModel {
                     continue;
                 }
                 let obstacle_pose = Pose::from(obstacle.base_from_shape);
-                let distance = parry3d_f64::query::distance(&body_pose, &*body.shape, &obstacle_pose, &*obstacle.shape)
-                    .map_err(|_| CollisionError::Unsupported { body: body.name.clone(), obstacle: obstacle.name.clone() })?
-                    .distance;
-                if best.is_none_or(|(d, _, _)| distance < d) {
+                let unsupported = |_| CollisionError::Unsupported { body: body.name.clone(), obstacle: obstacle.name.clone() };
+                let limit = best.map_or(bound, |(d, _, _)| d.min(bound));
+                if limit.is_finite() {
+                    let near = parry3d_f64::query::closest_points(&body_pose, &*body.shape, &obstacle_pose, &*obstacle.shape, limit + PRUNE_MARGIN_M)
+                        .map_err(unsupported)?;
+                    if near == ClosestPoints::Disjoint {
+                        continue;
+                    }
+                }
+                let distance = parry3d_f64::query::distance(&body_pose, &*body.shape, &obstacle_pose, &*obstacle.shape).map_err(unsupported)?.distance;
+                if distance <= bound && best.is_none_or(|(d, _, _)| distance < d) {
                     best = Some((distance, b, o));
                 }
             }
         }
-        Ok(best.map(|(distance_m, b, o)| Clearance {
-            distance_m,
-            body: self.bodies[b].name.clone(),
-            obstacle: obstacles.items[o].name.clone(),
-        }))
+        Ok(best)
     }
 
     /// Smallest clearance along `trajectory`, sampled every `step_s` and at its end.
@@ -210,17 +233,22 @@ impl CollisionModel {
             return Err(MotionError::InvalidParameter { name: "step_s", value: step_s, expected: "finite and > 0" }.into());
         }
         let steps = (trajectory.duration_s() / step_s).ceil() as usize;
-        let mut best: Option<PathClearance> = None;
+        let mut best: Option<(f64, usize, usize, f64)> = None;
         for i in 0..=steps {
             let time_s = (i as f64 * step_s).min(trajectory.duration_s());
             let joints = trajectory.joints_at(time_s)?;
-            if let Some(clearance) = self.clearance(trajectory.robot(), &joints, obstacles)?
-                && best.as_ref().is_none_or(|b| clearance.distance_m < b.clearance.distance_m)
+            // Only a sample closer than the closest so far replaces it.
+            let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0);
+            if let Some((distance_m, b, o)) = self.closest_within(trajectory.robot(), &joints, obstacles, bound)?
+                && distance_m < bound
             {
-                best = Some(PathClearance { clearance, time_s });
+                best = Some((distance_m, b, o, time_s));
             }
         }
-        Ok(best)
+        Ok(best.map(|(distance_m, b, o, time_s)| PathClearance {
+            clearance: Clearance { distance_m, body: self.bodies[b].name.clone(), obstacle: obstacles.items[o].name.clone() },
+            time_s,
+        }))
     }
 }
 

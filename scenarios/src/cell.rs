@@ -757,9 +757,10 @@ impl Cell {
     }
 
     /// Moves the true robot to the flange pose `base_from_tool0` (a joint move from where it
-    /// is with `tool` mounted, checked for collisions) and returns the motion time, where tool0 really is (the arm's
-    /// kinematic errors plus fresh repeatability noise) and what the controller reports
-    /// (nominal kinematics). The clock is left alone: the caller advances it.
+    /// is with `tool` mounted, checked for collisions) and returns the motion time, where
+    /// tool0 really is (the arm's kinematic errors plus fresh repeatability noise) and what
+    /// the controller reports (nominal kinematics). The clock is left alone: the caller
+    /// advances it.
     pub fn move_flange_to(&mut self, base_from_tool0: &Isometry3<f64>, tool: &Tool) -> Result<FlangeMove> {
         let motion = self.plan_flange_move(self.joints, base_from_tool0, tool)?;
         self.joints = motion.final_joints();
@@ -805,30 +806,65 @@ const MOULD_COLUMN_M: f64 = 0.02;
 /// The mould with the part on it as an obstacle, base frame, as boxes for
 /// [`Obstacles::add_boxes`]: square columns of [`MOULD_COLUMN_M`] from the table top up to
 /// the highest mould point under each, raised by `allowance_m` (the thickest part the design
-/// allows). Columns are solid, so a body that passes into the relief between two samples of a
+/// allows), neighbours of the same height merged into one box (a flat mould is one box: a
+/// body above a field of equal columns would otherwise be measured against each of them).
+/// Columns are solid, so a body that passes into the relief between two samples of a
 /// trajectory still reads as touching it, and their tops lie above the part, so a clearance
 /// to them is never more than to the part.
 fn mould_obstacle(mould: &sim::mould::Mould, table_top_m: f64, allowance_m: f64) -> Vec<(Isometry3<f64>, Vector3<f64>)> {
     let grid = mould.grid();
     let per_column = ((MOULD_COLUMN_M / grid.cell_m).round() as usize).max(1);
     let heights = mould.height_m();
-    let mut columns = Vec::new();
-    for y0 in (0..grid.ny).step_by(per_column) {
-        for x0 in (0..grid.nx).step_by(per_column) {
-            let (x1, y1) = ((x0 + per_column).min(grid.nx), (y0 + per_column).min(grid.ny));
-            let top = (y0..y1).flat_map(|iy| (x0..x1).map(move |ix| heights[iy * grid.nx + ix])).fold(f32::NEG_INFINITY, f32::max);
-            let top_m = grid.origin_m.z + f64::from(top) + allowance_m;
-            // The cells' centres x0..x1 - 1 lie half a cell inside the column's sides.
-            let (lo_x, hi_x) = (grid.x_m(x0) - 0.5 * grid.cell_m, grid.x_m(x1 - 1) + 0.5 * grid.cell_m);
-            let (lo_y, hi_y) = (grid.y_m(y0) - 0.5 * grid.cell_m, grid.y_m(y1 - 1) + 0.5 * grid.cell_m);
-            let height = (top_m - table_top_m).max(grid.cell_m);
-            columns.push((
+    // Column edges along x and y: the cells' centres lie half a cell inside them.
+    let edges = |n: usize, at: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        let mut e: Vec<f64> = (0..n).step_by(per_column).map(|i| at(i) - 0.5 * grid.cell_m).collect();
+        e.push(at(n - 1) + 0.5 * grid.cell_m);
+        e
+    };
+    let (xs, ys) = (edges(grid.nx, &|i| grid.x_m(i)), edges(grid.ny, &|i| grid.y_m(i)));
+    let top = |cx: usize, cy: usize| {
+        let (x0, y0) = (cx * per_column, cy * per_column);
+        let (x1, y1) = ((x0 + per_column).min(grid.nx), (y0 + per_column).min(grid.ny));
+        let highest = (y0..y1).flat_map(|iy| (x0..x1).map(move |ix| heights[iy * grid.nx + ix])).fold(f32::NEG_INFINITY, f32::max);
+        (grid.origin_m.z + f64::from(highest) + allowance_m).max(table_top_m + grid.cell_m)
+    };
+    // Runs of equal height along each row of columns, then runs that repeat row after row
+    // grown into one rectangle: (first column, end column, first row, height).
+    let mut boxes: Vec<(usize, usize, usize, usize, f64)> = Vec::new();
+    let mut open: Vec<(usize, usize, usize, f64)> = Vec::new();
+    for cy in 0..ys.len() - 1 {
+        let mut runs = Vec::new();
+        let mut cx = 0;
+        while cx < xs.len() - 1 {
+            let h = top(cx, cy);
+            let start = cx;
+            while cx < xs.len() - 1 && top(cx, cy) == h {
+                cx += 1;
+            }
+            runs.push((start, cx, h));
+        }
+        let (mut still_open, mut closed): (Vec<_>, Vec<_>) = open.drain(..).partition(|&(a, b, _, h)| runs.contains(&(a, b, h)));
+        boxes.extend(closed.drain(..).map(|(a, b, first, h)| (a, b, first, cy, h)));
+        for (a, b, h) in runs {
+            if !still_open.iter().any(|&(oa, ob, _, oh)| (oa, ob, oh) == (a, b, h)) {
+                still_open.push((a, b, cy, h));
+            }
+        }
+        open = still_open;
+    }
+    let rows = ys.len() - 1;
+    boxes.extend(open.into_iter().map(|(a, b, first, h)| (a, b, first, rows, h)));
+    boxes
+        .into_iter()
+        .map(|(a, b, first, end, top_m)| {
+            let (lo_x, hi_x, lo_y, hi_y) = (xs[a], xs[b], ys[first], ys[end]);
+            let height = top_m - table_top_m;
+            (
                 Isometry3::translation(0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y), table_top_m + 0.5 * height),
                 Vector3::new(hi_x - lo_x, hi_y - lo_y, height),
-            ));
-        }
-    }
-    columns
+            )
+        })
+        .collect()
 }
 
 fn min(values: &[f32]) -> f64 {
@@ -890,6 +926,36 @@ mod tests {
         let message = format!("{:#}", cell.preflight(&all, |step| step == ProductionStep::III).expect_err("out of reach"));
         assert!(message.starts_with("checking the moves to the scan poses after step III before the run") && message.contains("out of reach"), "{message}");
     }
+
+    #[test]
+    fn the_mould_obstacle_covers_the_panel_above_every_point_of_the_part() {
+        let flat = Cell::new(&Scenario::quickstart().expect("quickstart")).expect("cell");
+        let boxes = mould_obstacle(flat.material.mould(), 0.45, 0.04);
+        assert_eq!(boxes.len(), 1, "a flat mould is one box");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("thickness_convergence_irregular.toml");
+        let mould = Cell::new(&Scenario::load(Some(&path), &[]).expect("scenario")).expect("cell").material.mould().clone();
+        let (grid, table_top) = (*mould.grid(), 0.4);
+        let boxes = mould_obstacle(&mould, table_top, 0.04);
+        let columns = grid.nx.div_ceil(20) * grid.ny.div_ceil(20);
+        assert!(boxes.len() <= columns, "{} boxes for {columns} columns", boxes.len());
+        // The boxes tile the panel, stand on the table and hold every point of the part.
+        let area: f64 = boxes.iter().map(|(_, size)| size.x * size.y).sum();
+        assert!((area - grid.nx as f64 * grid.ny as f64 * grid.cell_m * grid.cell_m).abs() < 1e-9, "{area}");
+        for (pose, size) in &boxes {
+            assert!((pose.translation.z - 0.5 * size.z - table_top).abs() < 1e-12);
+        }
+        for iy in (0..grid.ny).step_by(7) {
+            for ix in (0..grid.nx).step_by(7) {
+                let p = mould.point_world(ix, iy);
+                let over: Vec<_> = boxes
+                    .iter()
+                    .filter(|(pose, size)| (p.x - pose.translation.x).abs() <= 0.5 * size.x && (p.y - pose.translation.y).abs() <= 0.5 * size.y)
+                    .collect();
+                assert!(!over.is_empty() && over.iter().all(|(pose, size)| pose.translation.z + 0.5 * size.z >= p.z + 0.04 - 1e-9), "cell ({ix}, {iy})");
+            }
+        }
+    }
+
     #[test]
     fn the_plan_before_the_run_finds_the_nozzle_and_the_cameras_in_a_peak_of_the_mould() {
         // The quickstart panel with one cone 0.25 m high (0.7-1.3 x) in its middle, sprayed
