@@ -57,8 +57,8 @@ pub struct ConvexHull {
 }
 
 impl ConvexHull {
-    /// Smallest volume a hull must enclose (m³): points that span less (all in one plane,
-    /// on one line) have no inside to check.
+    /// Smallest volume a hull must enclose (m³), that of a 0.1 mm cube: points that span
+    /// less (all in one plane, on one line, up to rounding) have no inside to check.
     const MIN_VOLUME_M3: f64 = 1e-12;
 
     /// The hull of `points`; `None` when a coordinate is not finite or the points span no

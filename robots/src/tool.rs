@@ -140,8 +140,8 @@ impl CameraRig {
     pub const HOUSING_SIZE_M: [f64; 3] = [0.06, 0.06, 0.08];
 
     /// The cameras' housings as collision geometry in tool0: a box per camera behind its
-    /// optical frame (whose origin lies on the housing's front face, as LUCID's Helios
-    /// cameras define their depth origin).
+    /// optical frame, whose origin is taken on the housing's front face (LUCID's Helios
+    /// manuals put the depth origin's z = 0 at the front of the camera housing).
     #[must_use]
     pub fn collision(&self) -> Vec<Geometry> {
         let [x, y, z] = Self::HOUSING_SIZE_M;

@@ -7,7 +7,8 @@
 //! ones, because motions are timed against it). The movable joints must lie on one path from
 //! the root; side branches of fixed joints only (extra frames) are kept as frames.
 //! Collision geometry (box, cylinder, capsule, sphere, mesh) is read, meshes as their convex
-//! hulls ([`crate::ConvexHull`]); visual geometry is ignored. Mesh references are resolved by [`crate::mesh_path`] rules, never with ROS.
+//! hulls ([`crate::ConvexHull`]); visual geometry is ignored. Mesh references are resolved by
+//! [`crate::mesh_path`] rules, never with ROS.
 //! Xacro files are refused with the command that expands them.
 
 use std::collections::HashMap;

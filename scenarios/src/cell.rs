@@ -822,29 +822,31 @@ fn mould_obstacle(mould: &sim::mould::Mould, table_top_m: f64, allowance_m: f64)
         e
     };
     let (xs, ys) = (edges(grid.nx, &|i| grid.x_m(i)), edges(grid.ny, &|i| grid.y_m(i)));
-    let top = |cx: usize, cy: usize| {
-        let (x0, y0) = (cx * per_column, cy * per_column);
-        let (x1, y1) = ((x0 + per_column).min(grid.nx), (y0 + per_column).min(grid.ny));
-        let highest = (y0..y1).flat_map(|iy| (x0..x1).map(move |ix| heights[iy * grid.nx + ix])).fold(f32::NEG_INFINITY, f32::max);
-        (grid.origin_m.z + f64::from(highest) + allowance_m).max(table_top_m + grid.cell_m)
-    };
+    let (cols, rows) = (xs.len() - 1, ys.len() - 1);
+    let tops: Vec<f64> = (0..rows)
+        .flat_map(|cy| (0..cols).map(move |cx| (cx, cy)))
+        .map(|(cx, cy)| {
+            let (x0, y0) = (cx * per_column, cy * per_column);
+            let (x1, y1) = ((x0 + per_column).min(grid.nx), (y0 + per_column).min(grid.ny));
+            let highest = (y0..y1).flat_map(|iy| (x0..x1).map(move |ix| heights[iy * grid.nx + ix])).fold(f32::NEG_INFINITY, f32::max);
+            (grid.origin_m.z + f64::from(highest) + allowance_m).max(table_top_m + grid.cell_m)
+        })
+        .collect();
     // Runs of equal height along each row of columns, then runs that repeat row after row
     // grown into one rectangle: (first column, end column, first row, height).
     let mut boxes: Vec<(usize, usize, usize, usize, f64)> = Vec::new();
     let mut open: Vec<(usize, usize, usize, f64)> = Vec::new();
-    for cy in 0..ys.len() - 1 {
+    for (cy, row) in tops.chunks(cols).enumerate() {
         let mut runs = Vec::new();
-        let mut cx = 0;
-        while cx < xs.len() - 1 {
-            let h = top(cx, cy);
-            let start = cx;
-            while cx < xs.len() - 1 && top(cx, cy) == h {
-                cx += 1;
+        let mut start = 0;
+        for cx in 1..=cols {
+            if cx == cols || row[cx] != row[start] {
+                runs.push((start, cx, row[start]));
+                start = cx;
             }
-            runs.push((start, cx, h));
         }
-        let (mut still_open, mut closed): (Vec<_>, Vec<_>) = open.drain(..).partition(|&(a, b, _, h)| runs.contains(&(a, b, h)));
-        boxes.extend(closed.drain(..).map(|(a, b, first, h)| (a, b, first, cy, h)));
+        let (mut still_open, closed): (Vec<_>, Vec<_>) = open.drain(..).partition(|&(a, b, _, h)| runs.contains(&(a, b, h)));
+        boxes.extend(closed.into_iter().map(|(a, b, first, h)| (a, b, first, cy, h)));
         for (a, b, h) in runs {
             if !still_open.iter().any(|&(oa, ob, _, oh)| (oa, ob, oh) == (a, b, h)) {
                 still_open.push((a, b, cy, h));
@@ -852,7 +854,6 @@ fn mould_obstacle(mould: &sim::mould::Mould, table_top_m: f64, allowance_m: f64)
         }
         open = still_open;
     }
-    let rows = ys.len() - 1;
     boxes.extend(open.into_iter().map(|(a, b, first, h)| (a, b, first, rows, h)));
     boxes
         .into_iter()
