@@ -800,7 +800,10 @@ fn mean(values: &[f32]) -> f64 {
     values.iter().map(|&v| f64::from(v)).sum::<f64>() / values.len().max(1) as f64
 }
 
-/// Side of the columns the mould obstacle is made of, metres.
+/// Side of the columns the mould obstacle is made of, metres. A choice between fidelity and
+/// count: a column's top lies above the thickest part the design allows at any point under
+/// it by at most its diagonal times the steepest slope (about 27 mm on the shipped irregular
+/// relief's 44°), and a 1 m² panel is 2500 columns before the merge.
 const MOULD_COLUMN_M: f64 = 0.02;
 
 /// The mould with the part on it as an obstacle, base frame, as boxes for
