@@ -20,7 +20,7 @@ use sim::material::{Layer, MaterialState};
 use sim::tof::{Acquisition, CameraMeta, Material, Rig, Scene, SceneObject, Shape, ThermalState};
 use sim::tool_path::TimedPose;
 
-use crate::scenario::{MouldKind, ProcessSpec, Scenario};
+use crate::scenario::{MissingMeshes, MouldKind, ProcessSpec, Scenario};
 use gfs::steps::ProductionStep;
 
 /// Joint configuration the arm starts from and returns to between tasks: wrist above the
@@ -242,15 +242,34 @@ struct Planned {
     min_clearance_m: Option<f64>,
 }
 
+/// Loads a scenario's arm from its URDF (`robot.urdf`) with the scenario's policy for missing
+/// collision meshes; a mesh not found under the default policy says how to run without it.
+fn load_robot(path: &std::path::Path, missing: MissingMeshes) -> Result<Robot> {
+    let options = robots::UrdfOptions {
+        missing_meshes: match missing {
+            MissingMeshes::Error => robots::MissingMeshes::Error,
+            MissingMeshes::Skip => robots::MissingMeshes::Skip,
+        },
+        ..robots::UrdfOptions::default()
+    };
+    let chain = robots::Chain::from_urdf_file_with(path, &options);
+    let hint = if matches!(chain, Err(robots::UrdfError::MeshNotFound { .. })) {
+        "; robot.missing_meshes = \"skip\" runs without the meshes that cannot be found, leaving their links unchecked"
+    } else {
+        ""
+    };
+    chain
+        .map_err(robots::RobotError::from)
+        .and_then(Robot::from_chain)
+        .with_context(|| format!("loading the robot from {} (robot.urdf{hint})", path.display()))
+}
+
 impl Cell {
     /// Builds the cell of a scenario.
     pub fn new(scenario: &Scenario) -> Result<Self> {
         let seed = scenario.scenario.seed;
         let robot = Arc::new(match &scenario.robot.urdf {
-            Some(urdf) => {
-                let path = scenario.dir.join(urdf);
-                Robot::from_urdf_file(&path).with_context(|| format!("loading the robot from {} (robot.urdf)", path.display()))?
-            }
+            Some(urdf) => load_robot(&scenario.dir.join(urdf), scenario.robot.missing_meshes)?,
             None => Robot::irb4600_60_205().context("loading the bundled IRB4600 URDF")?,
         });
         let spec = if scenario.robot.pose_errors {
@@ -1016,5 +1035,24 @@ mod tests {
             let message = format!("{:#}", Cell::new(&with(file)).err().expect(file));
             assert!(message.contains(&dir.path().join(file).display().to_string()) && message.contains("robot.urdf"), "{message}");
         }
+    }
+
+    #[test]
+    fn a_collision_mesh_not_found_fails_or_is_skipped_as_the_scenario_says() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let urdf = robots::IRB4600_60_205_URDF.replace(r#"<box size="0.42 0.3 0.36"/>"#, r#"<mesh filename="meshes/link_3.stl"/>"#);
+        std::fs::write(dir.path().join("arm.urdf"), urdf).expect("write the urdf");
+        let mut scenario = Scenario::quickstart().expect("quickstart");
+        scenario.dir = dir.path().to_path_buf();
+        scenario.robot.urdf = Some("arm.urdf".into());
+        let message = format!("{:#}", Cell::new(&scenario).err().expect("the mesh is not there"));
+        for part in ["arm.urdf", "link_3", "meshes/link_3.stl", r#"robot.missing_meshes = "skip""#] {
+            assert!(message.contains(part), "{part}: {message}");
+        }
+        scenario.robot.missing_meshes = MissingMeshes::Skip;
+        let cell = Cell::new(&scenario).expect("the arm without the mesh");
+        let skipped = cell.robot().chain().skipped_meshes();
+        assert_eq!(skipped.len(), 1);
+        assert_eq!((skipped[0].link.as_str(), skipped[0].uri.as_str()), ("link_3", "meshes/link_3.stl"));
     }
 }

@@ -31,7 +31,7 @@ use crate::defects;
 use crate::inspection::{AveragedView, Design, GfsStation, Inspection, cell_data};
 use crate::metrics;
 use crate::recording::Recording;
-use crate::report::{ClassificationScore, CommissioningReport, CommissioningTiming, DecisionEntry, DeliberateDefectEntry, Report, ThicknessCheckReport};
+use crate::report::{ClassificationScore, CommissioningReport, CommissioningTiming, DecisionEntry, DeliberateDefectEntry, Report, SkippedMeshReport, ThicknessCheckReport};
 use crate::scenario::{Scenario, StrategyKind};
 
 /// Modelled GFS processing time per view, seconds, added to the cell clock so that runs stay
@@ -58,6 +58,13 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
     let wall = Instant::now();
     let mut report = Report::new(scenario);
     let mut cell = Cell::new(scenario)?;
+    report.robot.skipped_meshes = cell
+        .robot()
+        .chain()
+        .skipped_meshes()
+        .iter()
+        .map(|m| SkippedMeshReport { link: m.link.clone(), uri: m.uri.clone() })
+        .collect();
     preflight(scenario, &cell)?;
     // The transfer panel's cell is built now, to be planned with the first, and kept for its
     // production.

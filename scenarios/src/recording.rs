@@ -13,7 +13,8 @@ use anyhow::{Context, Result};
 use gfs::postprocess::{DESIRED, UNDESIRED};
 use gfs::steps::ProductionStep;
 use gfs::thickness::ThicknessClass;
-use rerun::{RecordingStream, RecordingStreamBuilder};
+use re_sdk::{RecordingStream, RecordingStreamBuilder};
+use re_sdk_types::{archetypes, components, datatypes};
 
 use crate::cell::{Cell, ScanOutcome, WorkOutcome};
 use crate::defects::PlannedDefect;
@@ -35,7 +36,7 @@ impl Recording {
         let rec = RecordingStreamBuilder::new("spraycell")
             .save(path)
             .with_context(|| format!("creating the Rerun recording {}", path.display()))?;
-        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        rec.log_static("world", &archetypes::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         Ok(Self { rec })
     }
 
@@ -62,12 +63,12 @@ impl Recording {
         if !outcome.tcp_path_m.is_empty() {
             self.rec.log(
                 format!("world/tool_path/{}", step.name()),
-                &rerun::LineStrips3D::new([outcome.tcp_path_m.clone()]).with_colors([step_colour(step)]),
+                &archetypes::LineStrips3D::new([outcome.tcp_path_m.clone()]).with_colors([step_colour(step)]),
             )?;
         }
         self.log_surface(cell)?;
         self.log_robot(cell)?;
-        self.rec.log("metrics/material_sprayed_kg", &rerun::Scalars::single(outcome.sprayed_kg))?;
+        self.rec.log("metrics/material_sprayed_kg", &archetypes::Scalars::single(outcome.sprayed_kg))?;
         Ok(())
     }
 
@@ -88,7 +89,7 @@ impl Recording {
         let labels: Vec<String> = planned.iter().map(|d| format!("{:?} {:.2}", d.defect, d.severity)).collect();
         self.rec.log(
             format!("world/deliberate_defects/{}", step.name()),
-            &rerun::LineStrips3D::new(strips).with_colors([rerun::Color::from_rgb(220, 0, 220)]).with_labels(labels),
+            &archetypes::LineStrips3D::new(strips).with_colors([components::Color::from_rgb(220, 0, 220)]).with_labels(labels),
         )?;
         Ok(())
     }
@@ -113,37 +114,37 @@ impl Recording {
                 let [w, x, y, z] = pose.quaternion_wxyz;
                 self.rec.log(
                     format!("world/cameras/{name}"),
-                    &rerun::Transform3D::from_translation_rotation(
+                    &archetypes::Transform3D::from_translation_rotation(
                         pose.position_m.map(|v| v as f32),
-                        rerun::Quaternion::from_xyzw([x as f32, y as f32, z as f32, w as f32]),
+                        datatypes::Quaternion::from_xyzw([x as f32, y as f32, z as f32, w as f32]),
                     ),
                 )?;
             }
             self.rec.log(
                 format!("world/cameras/{name}"),
-                &rerun::Pinhole::from_focal_length_and_resolution(
+                &archetypes::Pinhole::from_focal_length_and_resolution(
                     [meta.fx as f32, meta.fy as f32],
                     [meta.width as f32, meta.height as f32],
                 )
                 .with_principal_point([meta.cx as f32, meta.cy as f32])
-                .with_camera_xyz(rerun::components::ViewCoordinates::RDF),
+                .with_camera_xyz(components::ViewCoordinates::RDF),
             )?;
             self.rec.log(
                 format!("world/cameras/{name}/depth"),
-                &rerun::DepthImage::from_data_type_and_bytes(
+                &archetypes::DepthImage::from_data_type_and_bytes(
                     bytes_f32(&averaged.averaged.depth_m.data),
                     [meta.width, meta.height],
-                    rerun::ChannelDatatype::F32,
+                    datatypes::ChannelDatatype::F32,
                 )
                 .with_meter(1.0),
             )?;
             self.rec.log(
                 format!("images/{name}/intensity"),
-                &rerun::Image::from_color_model_and_bytes(
+                &archetypes::Image::from_color_model_and_bytes(
                     bytes_f32(&averaged.averaged.intensity.data),
                     [meta.width, meta.height],
-                    rerun::ColorModel::L,
-                    rerun::ChannelDatatype::F32,
+                    datatypes::ColorModel::L,
+                    datatypes::ChannelDatatype::F32,
                 ),
             )?;
         }
@@ -161,15 +162,15 @@ impl Recording {
             }
             self.rec.log(
                 format!("world/thickness/{}", step.name()),
-                &rerun::Points3D::new(points).with_colors(colours).with_radii([0.002f32]),
+                &archetypes::Points3D::new(points).with_colors(colours).with_radii([0.002f32]),
             )?;
             self.rec.log(
                 format!("metrics/thickness_{}/too_little_m2", step.name()),
-                &rerun::Scalars::single(report.areas.too_little_m2),
+                &archetypes::Scalars::single(report.areas.too_little_m2),
             )?;
             self.rec.log(
                 format!("metrics/thickness_{}/too_much_m2", step.name()),
-                &rerun::Scalars::single(report.areas.too_much_m2),
+                &archetypes::Scalars::single(report.areas.too_much_m2),
             )?;
         }
         if !inspection.quality_maps.is_empty() {
@@ -184,19 +185,19 @@ impl Recording {
                     };
                     if p.x.is_finite() {
                         points.push([p.x, p.y, p.z]);
-                        colours.push(rerun::Color::from_rgb(colour[0], colour[1], colour[2]));
+                        colours.push(components::Color::from_rgb(colour[0], colour[1], colour[2]));
                     }
                 }
             }
             self.rec.log(
                 format!("world/quality/{}", step.name()),
-                &rerun::Points3D::new(points).with_colors(colours).with_radii([0.0015f32]),
+                &archetypes::Points3D::new(points).with_colors(colours).with_radii([0.0015f32]),
             )?;
         }
         if let Some(map) = &inspection.surface {
             self.rec.log(
                 format!("metrics/surface_{}/desired_fraction", step.name()),
-                &rerun::Scalars::single(map.desired_fraction()),
+                &archetypes::Scalars::single(map.desired_fraction()),
             )?;
         }
         Ok(())
@@ -217,7 +218,7 @@ impl Recording {
                 let i = iy * surface.nx + ix;
                 let a = (surface.albedo[i] * 255.0 / 0.7).clamp(0.0, 255.0) as u8;
                 let wet = (surface.water_film[i] * 120.0) as u8;
-                colours.push(rerun::Color::from_rgb(a, a, a.saturating_add(wet)));
+                colours.push(components::Color::from_rgb(a, a, a.saturating_add(wet)));
             }
         }
         let w = xs.len() as u32;
@@ -231,7 +232,7 @@ impl Recording {
         }
         self.rec.log(
             "world/material",
-            &rerun::Mesh3D::new(positions)
+            &archetypes::Mesh3D::new(positions)
                 .with_triangle_indices(triangles)
                 .with_vertex_colors(colours),
         )?;
@@ -250,7 +251,7 @@ impl Recording {
             .collect();
         self.rec.log(
             "world/robot",
-            &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_rgb(255, 140, 0)]).with_radii([0.02f32]),
+            &archetypes::LineStrips3D::new([strip]).with_colors([components::Color::from_rgb(255, 140, 0)]).with_radii([0.02f32]),
         )?;
         Ok(())
     }
@@ -260,21 +261,21 @@ fn bytes_f32(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-fn step_colour(step: ProductionStep) -> rerun::Color {
+fn step_colour(step: ProductionStep) -> components::Color {
     match step {
-        ProductionStep::I => rerun::Color::from_rgb(80, 160, 255),
-        ProductionStep::II => rerun::Color::from_rgb(255, 200, 60),
-        ProductionStep::III => rerun::Color::from_rgb(160, 90, 255),
-        ProductionStep::IV => rerun::Color::from_rgb(60, 220, 200),
+        ProductionStep::I => components::Color::from_rgb(80, 160, 255),
+        ProductionStep::II => components::Color::from_rgb(255, 200, 60),
+        ProductionStep::III => components::Color::from_rgb(160, 90, 255),
+        ProductionStep::IV => components::Color::from_rgb(60, 220, 200),
     }
 }
 
-fn class_colour(class: ThicknessClass) -> rerun::Color {
+fn class_colour(class: ThicknessClass) -> components::Color {
     match class {
-        ThicknessClass::OffDesign => rerun::Color::from_rgb(90, 90, 90),
-        ThicknessClass::Unobserved => rerun::Color::from_rgb(0, 0, 0),
-        ThicknessClass::TooLittle => rerun::Color::from_rgb(40, 90, 230),
-        ThicknessClass::Sufficient => rerun::Color::from_rgb(40, 200, 60),
-        ThicknessClass::TooMuch => rerun::Color::from_rgb(230, 40, 40),
+        ThicknessClass::OffDesign => components::Color::from_rgb(90, 90, 90),
+        ThicknessClass::Unobserved => components::Color::from_rgb(0, 0, 0),
+        ThicknessClass::TooLittle => components::Color::from_rgb(40, 90, 230),
+        ThicknessClass::Sufficient => components::Color::from_rgb(40, 200, 60),
+        ThicknessClass::TooMuch => components::Color::from_rgb(230, 40, 40),
     }
 }

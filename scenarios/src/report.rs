@@ -330,6 +330,19 @@ pub struct RobotReport {
     /// greatest design thickness), metres; a roller's or trowel's own contact with the part
     /// and the table is left out, as they press on it.
     pub min_clearance_m: Option<f64>,
+    /// Collision meshes of the scenario's URDF that were not found and left out
+    /// (`robot.missing_meshes = "skip"`): their links were not checked.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub skipped_meshes: Vec<SkippedMeshReport>,
+}
+
+/// A collision mesh left out of the checks.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct SkippedMeshReport {
+    /// The link that names it.
+    pub link: String,
+    /// The mesh as the URDF writes it.
+    pub uri: String,
 }
 
 /// Another panel produced by the same commissioned cell: the naive baseline or the transfer
@@ -570,6 +583,15 @@ impl Report {
                 );
             }
         }
+        if !self.robot.skipped_meshes.is_empty() {
+            let list: Vec<String> = self.robot.skipped_meshes.iter().map(|m| format!("{} ({})", m.link, m.uri)).collect();
+            let _ = writeln!(
+                s,
+                "  warning: {} collision mesh(es) not found and left out of the collision checks (robot.missing_meshes = \"skip\"): {}",
+                list.len(),
+                list.join(", ")
+            );
+        }
         let c = &self.commissioning;
         if !c.depth_compensation.is_empty() {
             let mean = |f: fn(&DepthCompensationReport) -> f64| {
@@ -666,5 +688,17 @@ mod tests {
         assert!((score.checks[0].accuracy_before - 0.75).abs() < 1e-12);
         assert!((score.checks[0].undesired_fraction - 15.0 / 165.0).abs() < 1e-12);
         assert!((score.checks[1].undesired_fraction - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn skipped_collision_meshes_are_a_warning_in_the_summary_and_listed_in_the_report() {
+        let mut report = Report::new(&Scenario::quickstart().expect("the built-in scenario"));
+        assert!(!report.summary().contains("warning"));
+        assert!(serde_json::to_value(&report).expect("json")["robot"].get("skipped_meshes").is_none());
+        report.robot.skipped_meshes.push(SkippedMeshReport { link: "link_3".into(), uri: "package://arm/link_3.stl".into() });
+        let summary = report.summary();
+        assert!(summary.contains("warning: 1 collision mesh(es) not found") && summary.contains("link_3 (package://arm/link_3.stl)"), "{summary}");
+        let json = serde_json::to_value(&report).expect("json");
+        assert_eq!(json["robot"]["skipped_meshes"][0]["link"], "link_3");
     }
 }

@@ -468,12 +468,28 @@ pub struct RobotSpec {
     /// (`package://` references resolve through `ROS_PACKAGE_PATH` or the file's
     /// directories, without ROS).
     pub urdf: Option<PathBuf>,
+    /// What to do with a collision mesh of `urdf` that cannot be found: `"error"` (default)
+    /// or `"skip"`, which runs without it; its link is then not checked for collisions, and
+    /// the report and the summary list what was skipped (`robot.skipped_meshes`).
+    pub missing_meshes: MissingMeshes,
 }
 
 impl Default for RobotSpec {
     fn default() -> Self {
-        Self { pose_errors: true, urdf: None }
+        Self { pose_errors: true, urdf: None, missing_meshes: MissingMeshes::Error }
     }
+}
+
+/// `robot.missing_meshes`: the policy for collision meshes the URDF names but that cannot
+/// be found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissingMeshes {
+    /// Loading the arm fails, naming the mesh and where it was searched.
+    #[default]
+    Error,
+    /// The mesh is left out: its link goes unchecked against the cell's obstacles.
+    Skip,
 }
 
 /// `[scan]`.
