@@ -65,6 +65,9 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
         .iter()
         .map(|m| SkippedMeshReport { link: m.link.clone(), uri: m.uri.clone() })
         .collect();
+    for m in &report.robot.skipped_meshes {
+        tracing::warn!("link '{}': collision mesh '{}' not found; the link is not checked for collisions (robot.missing_meshes = \"skip\")", m.link, m.uri);
+    }
     preflight(scenario, &cell)?;
     // The transfer panel's cell is built now, to be planned with the first, and kept for its
     // production.

@@ -476,7 +476,7 @@ pub struct RobotSpec {
 
 impl Default for RobotSpec {
     fn default() -> Self {
-        Self { pose_errors: true, urdf: None, missing_meshes: MissingMeshes::Error }
+        Self { pose_errors: true, urdf: None, missing_meshes: MissingMeshes::default() }
     }
 }
 
