@@ -62,7 +62,9 @@ pub struct ThicknessCheckReport {
 pub struct ThicknessSummary {
     /// Thickness checks that asked for more material.
     pub iterations: usize,
-    /// True share of the mould within tolerance at the end.
+    /// True share of the mould within tolerance at the end of the run, after every later
+    /// step (layer I after its compaction, layer III after its trowelling); each check's
+    /// own share is its `true_fraction_within_tolerance`.
     pub fraction_within_tolerance: f64,
     /// GFS versus true deviation at the last check, mm.
     pub rmse_mm: f64,
@@ -70,6 +72,18 @@ pub struct ThicknessSummary {
     pub material_used_over_design: f64,
     /// Every check.
     pub checks: Vec<ThicknessCheckReport>,
+}
+
+impl ThicknessSummary {
+    /// The summary's words for the true share within tolerance: at the end of the run and,
+    /// if the step was checked, at its last check.
+    fn within_tolerance(&self) -> String {
+        let end = format!("{:.1} % within tolerance at the end of the run", self.fraction_within_tolerance * 100.0);
+        match self.checks.last() {
+            Some(c) => format!("{end} ({:.1} % at the step's last check; true thickness)", c.true_fraction_within_tolerance * 100.0),
+            None => format!("{end} (true thickness)"),
+        }
+    }
 }
 
 /// One classifier on one sample set.
@@ -569,8 +583,8 @@ impl Report {
         for (step, t) in &self.thickness {
             let _ = writeln!(
                 s,
-                "  thickness after {step}: {:.1} % within tolerance (true), GFS error {:.2} mm RMS, {} correction(s), material {:.2} x design",
-                t.fraction_within_tolerance * 100.0,
+                "  thickness of step {step}: {}, GFS error {:.2} mm RMS, {} correction(s), material {:.2} x design",
+                t.within_tolerance(),
                 t.rmse_mm,
                 t.iterations,
                 t.material_used_over_design
@@ -641,8 +655,8 @@ impl Report {
             for (step, t) in &p.thickness {
                 let _ = writeln!(
                     s,
-                    "    thickness after {step}: {:.1} % within tolerance (true), material {:.2} x design",
-                    t.fraction_within_tolerance * 100.0,
+                    "    thickness of step {step}: {}, material {:.2} x design",
+                    t.within_tolerance(),
                     t.material_used_over_design
                 );
             }
