@@ -63,7 +63,8 @@ pub struct ThicknessSummary {
     /// Thickness checks that asked for more material.
     pub iterations: usize,
     /// True share of the mould within tolerance at the end of the run, after every later
-    /// step (layer I after its compaction, layer III after its trowelling); each check's
+    /// step (layer I after its compaction, layer III after its trowelling where the run goes
+    /// on to step IV); each check's
     /// own share is its `true_fraction_within_tolerance`.
     pub fraction_within_tolerance: f64,
     /// GFS versus true deviation at the last check, mm.
