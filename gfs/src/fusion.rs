@@ -176,7 +176,7 @@ pub fn fuse(grid: &DesignGrid, views: &[GeoView], config: &FusionConfig) -> Resu
         if !consistent {
             return Err(FusionError::InconsistentView { index, camera_id: v.camera_id.clone() });
         }
-        if config.wet && v.camera_origin_base.is_none() {
+        if config.wet && v.camera.is_none() {
             return Err(FusionError::NoSensorPosition { index, camera_id: v.camera_id.clone() });
         }
     }
@@ -188,7 +188,7 @@ pub fn fuse(grid: &DesignGrid, views: &[GeoView], config: &FusionConfig) -> Resu
     let rotation = grid.grid_from_base().rotation.to_rotation_matrix().into_inner();
     let translation = grid.grid_from_base().translation.vector;
     let origins: Vec<Option<nalgebra::Vector3<f64>>> =
-        views.iter().map(|v| v.camera_origin_base.map(|o| rotation * o.coords + translation)).collect();
+        views.iter().map(|v| v.camera_origin_base().map(|o| rotation * o.coords + translation)).collect();
     let frame = GridFrame { rotation, translation };
     let tiles = Tiles::of(grid);
     // Phase 1, per chunk: classify every observation and group the kept ones by tile

@@ -15,7 +15,9 @@ use thiserror::Error;
 
 use crate::acquisition::{self, AcquisitionConfig, AcquisitionError, AveragedFrame};
 use crate::camera::{CameraError, Intrinsics, NormalisedGrid};
+use crate::cloud::OrganizedCloud;
 use crate::depth_compensation::{DepthCompensation, DepthCompensationError};
+use crate::features::SurfaceScanBuf;
 use crate::frame::RawFrame;
 use crate::image::Image;
 use crate::multipath::MultipathCorrection;
@@ -74,6 +76,29 @@ pub enum GeorefError {
         camera_id: String,
         /// What is missing or invalid.
         reason: String,
+    },
+    /// The view has no camera pose (a georeferenced PLY cloud), so it cannot be put back
+    /// into a camera's image.
+    #[error("view of camera {camera_id} has no camera pose (a georeferenced cloud, not a camera view)")]
+    NoCamera {
+        /// Camera.
+        camera_id: String,
+    },
+    /// The view's points or reflectance are not organized like its camera's image.
+    #[error("view of camera {camera_id} has {points} points (or reflectance values), not the {expected:?} (width, height) of its image")]
+    NotOrganized {
+        /// Camera.
+        camera_id: String,
+        /// Points in the view.
+        points: usize,
+        /// The camera's image size.
+        expected: (usize, usize),
+    },
+    /// The view has no reflectance: its camera has no reflectance calibration.
+    #[error("camera {camera_id} has no reflectance calibration: the surface check needs one")]
+    NoReflectance {
+        /// Camera.
+        camera_id: String,
     },
 }
 
@@ -171,6 +196,16 @@ pub struct ViewConditions {
     pub exposure_us: Option<f64>,
 }
 
+/// The camera of a view as the GFS knows it: its optical frame in the base frame (the
+/// controller's reported pose times the hand–eye calibration) and its intrinsics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewCamera {
+    /// The camera optical frame in the base frame.
+    pub base_from_camera: Isometry3<f64>,
+    /// Pinhole and distortion of the image the view was taken with.
+    pub intrinsics: Intrinsics,
+}
+
 /// One georeferenced view: per-pixel observations in the robot base frame.
 ///
 /// All vectors are row-major over the image (or in file order for clouds read from PLY);
@@ -179,8 +214,8 @@ pub struct ViewConditions {
 pub struct GeoView {
     /// Camera that took it.
     pub camera_id: String,
-    /// Optical centre in the base frame, when known (`None` for plain PLY clouds).
-    pub camera_origin_base: Option<Point3<f64>>,
+    /// The camera's pose and intrinsics, when known (`None` for plain PLY clouds).
+    pub camera: Option<ViewCamera>,
     /// Image size, when the view is organized.
     pub organized: Option<(usize, usize)>,
     /// Points in the base frame, metres.
@@ -202,6 +237,32 @@ impl GeoView {
     /// Number of valid observations.
     pub fn valid_count(&self) -> usize {
         self.points_base.iter().filter(|p| p.x.is_finite()).count()
+    }
+
+    /// Optical centre in the base frame, when the camera is known.
+    pub fn camera_origin_base(&self) -> Option<Point3<f64>> {
+        self.camera.as_ref().map(|c| Point3::from(c.base_from_camera.translation.vector))
+    }
+
+    /// The view as the surface check reads it: its points back in the camera's optical
+    /// frame (so that the depth corrections applied while georeferencing stay applied),
+    /// its reflectance image and its camera. An error for a view without a camera or
+    /// without reflectance.
+    pub fn surface_scan(&self) -> Result<SurfaceScanBuf, GeorefError> {
+        let camera = self.camera.as_ref().ok_or_else(|| GeorefError::NoCamera { camera_id: self.camera_id.clone() })?;
+        let reflectance = self.reflectance.as_ref().ok_or_else(|| GeorefError::NoReflectance { camera_id: self.camera_id.clone() })?;
+        let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+        if self.points_base.len() != w * h || reflectance.len() != w * h {
+            return Err(GeorefError::NotOrganized { camera_id: self.camera_id.clone(), points: self.points_base.len(), expected: (w, h) });
+        }
+        let camera_from_base = camera.base_from_camera.inverse().cast::<f32>();
+        let cloud = OrganizedCloud { width: w, height: h, points: self.points_base.iter().map(|p| camera_from_base * p).collect() };
+        Ok(SurfaceScanBuf {
+            cloud_in_camera: cloud,
+            reflectance: Image { width: w, height: h, data: reflectance.clone() },
+            intrinsics: camera.intrinsics,
+            world_from_camera: Some(camera.base_from_camera),
+        })
     }
 }
 
@@ -290,7 +351,7 @@ pub fn georeference(
     }
     Ok(GeoView {
         camera_id: camera.camera_id.clone(),
-        camera_origin_base: Some(Point3::from(base_from_camera.translation.vector)),
+        camera: Some(ViewCamera { base_from_camera, intrinsics: camera.intrinsics }),
         organized: Some((w, h)),
         points_base,
         range_m,

@@ -3,6 +3,7 @@
 
 use crate::features::{FeatureError, FeatureImage, SurfaceScan, compute_features};
 use crate::forest::ForestError;
+use crate::georef::{GeoView, GeorefError};
 use crate::image::Image;
 use crate::io::ply::PointCloud;
 use crate::model_file::SurfaceModel;
@@ -67,6 +68,9 @@ pub enum QualityError {
         /// The image's.
         image: Vec<String>,
     },
+    /// A view that cannot be put back into its camera's image.
+    #[error(transparent)]
+    View(#[from] GeorefError),
     /// A footprint that is not a positive number.
     #[error("tool footprint {0} m² must be a positive finite number")]
     Footprint(f64),
@@ -174,6 +178,14 @@ pub fn check_surface(model: &SurfaceModel, scan: &SurfaceScan, options: &Quality
     }
     let p = predict_probabilities(model, &features)?;
     postprocess(p, scan, options)
+}
+
+/// The check of one georeferenced camera view ([`GeoView::surface_scan`]: its points back
+/// in the camera frame, its reflectance); an error for a view without a camera or
+/// reflectance.
+pub fn check_view(model: &SurfaceModel, view: &GeoView, options: &QualityOptions) -> Result<QualityMap, QualityError> {
+    let scan = view.surface_scan()?;
+    check_surface(model, &scan.as_scan(), options)
 }
 
 impl QualityMap {

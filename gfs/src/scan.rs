@@ -359,7 +359,7 @@ fn load_cloud(path: &Path) -> Result<GeoView, ScanError> {
     let nan = vec![f32::NAN; n];
     Ok(GeoView {
         camera_id: file_name(path),
-        camera_origin_base: None,
+        camera: None,
         organized: cloud.organized,
         points_base: cloud.points.iter().map(|p| p.cast::<f32>()).collect(),
         range_m: nan.clone(),

@@ -14,7 +14,8 @@ use crate::georef::GeoView;
 use crate::heatmap;
 use crate::io::{self, IoError, ply::PointCloud};
 use crate::postprocess::{DESIRED, UNDESIRED};
-use crate::quality::QualityMap;
+use crate::model_file::SurfaceModel;
+use crate::quality::{QualityError, QualityMap, QualityOptions, check_view};
 use crate::regions::{RegionGeometry, connected_components};
 
 /// Why a surface map could not be built.
@@ -43,6 +44,50 @@ pub enum SurfaceMapError {
         /// The edge band's width, metres.
         edge_margin_m: f64,
     },
+}
+
+/// Why the surface check of a part failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PartCheckError {
+    /// One view's check failed.
+    #[error("surface check of view {index} (camera {camera_id}): {source}")]
+    View {
+        /// View index.
+        index: usize,
+        /// Camera.
+        camera_id: String,
+        /// The cause.
+        #[source]
+        source: QualityError,
+    },
+    /// The projection onto the design failed.
+    #[error(transparent)]
+    Map(#[from] SurfaceMapError),
+}
+
+/// The surface check of a part from one scan's views.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartCheck {
+    /// The quality map of every view that has a valid point, with the view's index.
+    pub views: Vec<(usize, QualityMap)>,
+    /// Their labels on the design grid, and the regions to work again.
+    pub map: SurfaceMap,
+}
+
+/// Checks the surface of a part: every view with a valid point is classified with `model`
+/// ([`check_view`]) and the filtered labels are projected onto `grid` ([`project`]), with
+/// the footprint of `options` and the model's radius as the edge band. Views without a
+/// valid point (a camera that saw nothing of the part) are left out.
+pub fn check_part(grid: &DesignGrid, model: &SurfaceModel, views: &[GeoView], options: &QualityOptions) -> Result<PartCheck, PartCheckError> {
+    let mut maps = Vec::new();
+    for (index, view) in views.iter().enumerate().filter(|(_, v)| v.valid_count() > 0) {
+        let map = check_view(model, view, options)
+            .map_err(|source| PartCheckError::View { index, camera_id: view.camera_id.clone(), source })?;
+        maps.push((index, map));
+    }
+    let pairs: Vec<(&GeoView, &QualityMap)> = maps.iter().map(|(i, m)| (&views[*i], m)).collect();
+    let map = project(grid, &pairs, options.footprint_m2, model.radius_m)?;
+    Ok(PartCheck { views: maps, map })
 }
 
 /// Label of a design cell in the surface map.
@@ -291,7 +336,7 @@ mod tests {
             .collect();
         let view = GeoView {
             camera_id: "cam0".into(),
-            camera_origin_base: None,
+            camera: None,
             organized: Some((cols, rows)),
             points_base: points,
             range_m: vec![0.4; n],

@@ -50,7 +50,7 @@ use sim::tof::{Acquisition, Rig, Scene, ThermalState};
 use sim::tool_path::TimedPose;
 
 use crate::cell::Cell;
-use crate::inspection::{CellData, camera_frame_scan, cell_data};
+use crate::inspection::{CellData, cell_data};
 use crate::report::{DepthCompensationReport, HandEyeReport};
 use crate::scenario::Scenario;
 
@@ -665,14 +665,8 @@ pub fn features_of(camera: &CameraModel, data: &CellData, radius_m: f64, wet_min
     let base_from_tool0 = data.pose.base_from_tool0().context("the reported pose")?;
     let conditions = ViewConditions { temperature_c: Some(data.temperature_c), exposure_us: Some(data.exposure_us) };
     let view = georeference(camera, &averaged, &base_from_tool0, &conditions).context("georeferencing")?;
-    let base_from_camera = base_from_tool0 * camera.tool0_from_camera;
-    let (cloud, reflectance) = camera_frame_scan(&view, &base_from_camera, &data.intrinsics)?;
-    let scan = gfs::features::SurfaceScan {
-        cloud_in_camera: &cloud,
-        reflectance: &reflectance,
-        intrinsics: &data.intrinsics,
-        world_from_camera: Some(base_from_camera),
-    };
+    let scan_buf = view.surface_scan().context("the view for the surface features")?;
+    let scan = scan_buf.as_scan();
     let mut images = compute_features(&scan, &[radius_m], Method::Fast).context("computing features")?;
     let mut features = images.pop().context("no feature image")?;
     if let Some(incidence) = wet_min_incidence_rad {

@@ -12,22 +12,19 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use gfs::acquisition::{self, AcquisitionConfig, AveragedFrame};
 use gfs::camera::{BrownConrady, Intrinsics};
-use gfs::cloud::OrganizedCloud;
 use gfs::deposition::DepositionRelation;
 use gfs::design::DesignMesh;
 use gfs::design_grid::DesignGrid;
-use gfs::features::SurfaceScan;
 use gfs::frame::RawFrame;
 use gfs::fusion::{self, FusedSurface, FusionConfig};
 use gfs::georef::{CameraModel, GeoView, ViewConditions, georeference};
 use gfs::image::Image;
 use gfs::model_file::SurfaceModel;
 use gfs::pose::ControllerPose;
-use gfs::quality::{QualityMap, QualityOptions, check_surface};
+use gfs::quality::{QualityMap, QualityOptions};
 use gfs::steps::{CheckedStep, ProductionStep};
 use gfs::surface_map::{self, SurfaceMap};
 use gfs::thickness::{ThicknessConfig, ThicknessReport, check_deviation};
-use nalgebra::Isometry3;
 
 use crate::cell::Shot;
 
@@ -183,10 +180,6 @@ impl GfsStation {
         }
     }
 
-    fn camera(&self, id: &str) -> Result<&CameraModel> {
-        find_camera(&self.cameras, id)
-    }
-
     /// Averages the frames of one view as they arrive (pipeline step a). A view without a
     /// single valid pixel is kept, empty, so that a scan's views stay aligned with its
     /// shots; `sensor_problem` judges the camera.
@@ -290,34 +283,14 @@ impl GfsStation {
                 .find(|(s, _)| *s == checked)
                 .map(|(_, m)| m)
                 .with_context(|| format!("no surface classifier for step {}", checked.name()))?;
-            for (index, (view, d)) in views.iter().zip(data).enumerate().filter(|(_, (_, d))| d.valid_fraction() > 0.0) {
-                let map = self.classify(model, view, d)?;
-                out.quality_maps.push((index, map));
-            }
-            let pairs: Vec<(&GeoView, &QualityMap)> =
-                out.quality_maps.iter().map(|(i, m)| (&views[*i], m)).collect();
-            let map = surface_map::project(&self.design(step).grid, &pairs, self.quality.footprint_m2, model.radius_m)
-                .context("projecting the surface quality onto the part")?;
-            out.surface = Some(map);
+            let check = surface_map::check_part(&self.design(step).grid, model, &views, &self.quality)
+                .context("checking the surface of the part")?;
+            out.quality_maps = check.views;
+            out.surface = Some(check.map);
             out.surface_wall_s = start.elapsed().as_secs_f64();
         }
         out.views = views;
         Ok(out)
-    }
-
-    /// The surface check of one view: the view's points back in its camera frame (so the
-    /// depth corrections apply), its reflectance, the classifier and the filters.
-    fn classify(&self, model: &SurfaceModel, view: &GeoView, data: &AveragedView) -> Result<QualityMap> {
-        let camera = self.camera(&data.camera_id)?;
-        let base_from_camera = data.pose.base_from_tool0().context("the reported pose")? * camera.tool0_from_camera;
-        let (cloud, reflectance) = camera_frame_scan(view, &base_from_camera, &data.intrinsics)?;
-        let scan = SurfaceScan {
-            cloud_in_camera: &cloud,
-            reflectance: &reflectance,
-            intrinsics: &data.intrinsics,
-            world_from_camera: Some(base_from_camera),
-        };
-        check_surface(model, &scan, &self.quality).with_context(|| format!("surface check of camera {}", data.camera_id))
     }
 }
 
@@ -326,28 +299,4 @@ fn find_camera<'a>(cameras: &'a [CameraModel], id: &str) -> Result<&'a CameraMod
         .iter()
         .find(|c| c.camera_id == id)
         .with_context(|| format!("the GFS has no calibration for camera {id}"))
-}
-
-/// The organized cloud of a view in its camera frame and its reflectance image (NaN where
-/// the view has none).
-pub fn camera_frame_scan(
-    view: &GeoView,
-    base_from_camera: &Isometry3<f64>,
-    intrinsics: &Intrinsics,
-) -> Result<(OrganizedCloud, Image<f32>)> {
-    let (w, h) = (intrinsics.width, intrinsics.height);
-    if view.points_base.len() != w * h {
-        bail!("view of camera {} is not organized as {w}x{h}", view.camera_id);
-    }
-    let camera_from_base = base_from_camera.inverse().cast::<f32>();
-    let cloud = OrganizedCloud {
-        width: w,
-        height: h,
-        points: view.points_base.iter().map(|p| camera_from_base * p).collect(),
-    };
-    let reflectance = match &view.reflectance {
-        Some(r) => Image::new(w, h, r.clone()).context("reflectance image size")?,
-        None => bail!("camera {} has no reflectance calibration: the surface check needs one", view.camera_id),
-    };
-    Ok((cloud, reflectance))
 }

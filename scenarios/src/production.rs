@@ -10,7 +10,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, anyhow};
 use gfs::deposition::NozzleLimits;
 use gfs::design::DesignMesh;
 use gfs::design_grid::DesignGrid;
@@ -31,7 +31,7 @@ use crate::defects;
 use crate::inspection::{AveragedView, Design, GfsStation, Inspection, cell_data};
 use crate::metrics;
 use crate::recording::Recording;
-use crate::report::{ClassificationScore, CommissioningReport, CommissioningTiming, DecisionEntry, DeliberateDefectEntry, Report, SkippedMeshReport, ThicknessCheckReport};
+use crate::report::{ClassificationScore, ClassifierSource, CommissioningReport, CommissioningTiming, DecisionEntry, DeliberateDefectEntry, Report, SkippedMeshReport, ThicknessCheckReport};
 use crate::scenario::{Scenario, StrategyKind};
 
 /// Modelled GFS processing time per view, seconds, added to the cell clock so that runs stay
@@ -365,7 +365,18 @@ fn commission(
         wet_min_incidence_rad: scenario.gfs.wet_min_incidence_rad(),
         ..QualityOptions::default()
     };
-    let models = if scenario.classifiers.enabled {
+    let models = if !scenario.classifiers.enabled {
+        Vec::new()
+    } else if !scenario.classifiers.models.is_empty() {
+        bar.set_message("commissioning: loading the classifiers");
+        let models = scenario.classifier_models().map_err(|(key, value, valid)| anyhow!("`{key}` is {value}, expected {valid}"))?;
+        for (step, model) in &models {
+            let file = scenario.classifiers.models.get(*step).map(|f| scenario.dir.join(f).display().to_string());
+            report.classifiers.push(ClassifierSource { step: step.name().to_owned(), source: "loaded", file, radius_m: model.radius_m });
+        }
+        timing.training_wall_s = lap();
+        models
+    } else {
         bar.set_message("commissioning: manual samples and classifier training");
         let views = manual_views(scenario, cell, &cameras[0], &thermal)?;
         timing.manual_samples_wall_s = lap();
@@ -389,9 +400,20 @@ fn commission(
             }
         }
         timing.training_wall_s = lap();
-        commissioning::models(&outcomes)
-    } else {
-        Vec::new()
+        let models = commissioning::models(&outcomes);
+        for (step, model) in &models {
+            let file = if scenario.outputs.models {
+                let name = format!("models/classifier_{}.json", step.name());
+                let path = out_dir.join(&name);
+                std::fs::create_dir_all(out_dir.join("models")).with_context(|| format!("creating {}", out_dir.join("models").display()))?;
+                model.save(&path).with_context(|| format!("writing the step {} classifier", step.name()))?;
+                Some(name)
+            } else {
+                None
+            };
+            report.classifiers.push(ClassifierSource { step: step.name().to_owned(), source: "trained", file, radius_m: model.radius_m });
+        }
+        models
     };
     let spray = &scenario.process.spray;
     // Corrections at their own stand-off, on lines closer by its ratio to the full passes'

@@ -11,6 +11,9 @@
 //!   post-processing, truth desired / undesired by row), and for the robotic sets `checks`
 //!   (per surface check: `time_s`, `images`, `accuracy_before`, `undesired_fraction`,
 //!   `confusion`);
+//! - `commissioning.classifiers`: per checked step, whether its classifier was `trained` in
+//!   the run (and the model file it wrote, under `models/`) or `loaded` from
+//!   `classifiers.models` (the file read; no `manual_flat_validation` then), and its radius;
 //! - `commissioning.depth_compensation` and `commissioning.hand_eye` (per camera, when
 //!   calibrated) and, per thickness check, `error_uncalibrated` next to `error` (with
 //!   `commissioning.compare_uncalibrated`);
@@ -131,6 +134,21 @@ pub struct CheckScore {
     pub confusion: ConfusionMatrix,
 }
 
+/// Where the GFS's classifier of one checked step came from.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClassifierSource {
+    /// The checked step (`I`, `II`, `IV`).
+    pub step: String,
+    /// `trained` (from the run's manual samples; the file is the model the run wrote,
+    /// relative to the output directory) or `loaded` (`classifiers.models`; the file read).
+    pub source: &'static str,
+    /// The model file, if any (a run with `outputs.models = false` writes none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// The features' search radius, metres.
+    pub radius_m: f64,
+}
+
 /// The commissioning's results.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct CommissioningReport {
@@ -142,6 +160,8 @@ pub struct CommissioningReport {
     pub test_passes: Vec<TestPass>,
     /// Held-out accuracy of each classifier on the manual samples.
     pub manual_validation: Vec<ClassificationScore>,
+    /// Where each surface classifier came from and its file.
+    pub classifiers: Vec<ClassifierSource>,
     /// Depth error compensation per camera (`commissioning.depth_compensation`).
     pub depth_compensation: Vec<DepthCompensationReport>,
     /// Hand–eye calibration per camera (`commissioning.hand_eye`).
@@ -291,7 +311,8 @@ pub struct CommissioningTiming {
     pub test_passes_wall_s: f64,
     /// Making, labelling and imaging the manual samples.
     pub manual_samples_wall_s: f64,
-    /// Training the classifiers and scoring them on the held-out pixels.
+    /// Training the classifiers and scoring them on the held-out pixels (or loading them,
+    /// with `classifiers.models`).
     pub training_wall_s: f64,
 }
 
@@ -636,6 +657,10 @@ impl Report {
                 h.observations,
                 h.poses_reached
             );
+        }
+        let loaded: Vec<String> = c.classifiers.iter().filter(|m| m.source == "loaded").map(|m| format!("{} from {}", m.step, m.file.as_deref().unwrap_or("?"))).collect();
+        if !loaded.is_empty() {
+            let _ = writeln!(s, "  classifiers loaded (classifiers.models), not trained in the run: {}", loaded.join(", "));
         }
         for (step, sets) in &self.classification {
             for (set, c) in sets {

@@ -640,6 +640,46 @@ pub struct ClassifierSpec {
     pub max_training_samples: usize,
     /// The manual professional's samples.
     pub manual: sim::manual::ManualConfig,
+    /// Classifiers trained elsewhere, one model file per checked step, relative to the
+    /// scenario file: from `gfs train` on a real cell's manual samples, or from an earlier
+    /// run (`DIR/models/classifier_<step>.json`). The GFS then loads them instead of
+    /// training its own, no manual samples are made (`manual_samples`, `radius_m`,
+    /// `search_iterations`, `max_training_samples` and `manual` are not used, and the
+    /// report has no `manual_flat_validation`), and each model's own radius is the
+    /// surface check's. Every step the run checks needs its file.
+    pub models: ModelFiles,
+}
+
+/// `[classifiers.models]`: a model file per checked step (`I`, `II`, `IV`).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelFiles {
+    /// Step I's (GFRC sprayed).
+    #[serde(rename = "I")]
+    pub i: Option<PathBuf>,
+    /// Step II's (compacted).
+    #[serde(rename = "II")]
+    pub ii: Option<PathBuf>,
+    /// Step IV's (trowelled).
+    #[serde(rename = "IV")]
+    pub iv: Option<PathBuf>,
+}
+
+impl ModelFiles {
+    /// The file given for `step`, as written in the scenario.
+    pub fn get(&self, step: gfs::steps::CheckedStep) -> Option<&Path> {
+        use gfs::steps::CheckedStep;
+        match step {
+            CheckedStep::I => self.i.as_deref(),
+            CheckedStep::II => self.ii.as_deref(),
+            CheckedStep::IV => self.iv.as_deref(),
+        }
+    }
+
+    /// Whether no file is given: the classifiers are trained in the run.
+    pub fn is_empty(&self) -> bool {
+        self.i.is_none() && self.ii.is_none() && self.iv.is_none()
+    }
 }
 
 impl Default for ClassifierSpec {
@@ -651,6 +691,7 @@ impl Default for ClassifierSpec {
             search_iterations: 4,
             max_training_samples: 60_000,
             manual: sim::manual::ManualConfig::default(),
+            models: ModelFiles::default(),
         }
     }
 }
@@ -716,11 +757,15 @@ pub struct OutputSpec {
     pub maps: bool,
     /// Fused thickness clouds as PLY.
     pub clouds: bool,
+    /// The classifiers the run trained, as model files (`models/classifier_<step>.json`,
+    /// the format `gfs train` writes): for `gfs classify` and `gfs surface`, or for another
+    /// run's `classifiers.models`.
+    pub models: bool,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { maps: true, clouds: true }
+        Self { maps: true, clouds: true, models: true }
     }
 }
 
@@ -783,6 +828,29 @@ impl Scenario {
         self.dir = dir;
         self.validate(origin)?;
         Ok(self)
+    }
+
+    /// The classifiers of `[classifiers.models]`, read from their files, for every
+    /// step this run checks; an error `(key, value, valid)` for a step the run checks
+    /// without a file, or a file that cannot be read as that step's model. Empty when the
+    /// classifiers are trained in the run.
+    pub(crate) fn classifier_models(&self) -> Result<Vec<(gfs::steps::CheckedStep, gfs::model_file::SurfaceModel)>, (String, String, String)> {
+        let files = &self.classifiers.models;
+        if files.is_empty() {
+            return Ok(Vec::new());
+        }
+        let mut models = Vec::new();
+        for step in self.steps().into_iter().filter_map(gfs::steps::ProductionStep::surface_check) {
+            let key = format!("classifiers.models.{}", step.name());
+            let Some(file) = files.get(step) else {
+                return Err((key, "missing".into(), format!("a model file: the run checks step {}'s surface (or no `[classifiers.models]`, to train the classifiers in the run)", step.name())));
+            };
+            let path = self.dir.join(file);
+            let model = gfs::model_file::SurfaceModel::load(&path, Some(step))
+                .map_err(|e| (key, format!("{:?}", path.display().to_string()), format!("a step {} model file ({e})", step.name())))?;
+            models.push((step, model));
+        }
+        Ok(models)
     }
 
     /// The same experiment on another mould (the transfer panel).
@@ -937,7 +1005,7 @@ impl Scenario {
             .validate()
             .map_err(|e| err("gfs.workflow", e.to_string(), "valid workflow limits"))?;
         let c = &self.classifiers;
-        if c.enabled && !(6..=60).contains(&c.manual_samples) {
+        if c.enabled && c.models.is_empty() && !(6..=60).contains(&c.manual_samples) {
             return Err(err(
                 "classifiers.manual_samples",
                 c.manual_samples.to_string(),
@@ -945,15 +1013,22 @@ impl Scenario {
             ));
         }
         range("classifiers.radius_m", c.radius_m, 0.002, 0.2)?;
+        // The radius of the surface check: the classifiers' own when they are loaded.
+        let mut radii = vec![("classifiers.radius_m".to_owned(), c.radius_m)];
+        if c.enabled && !c.models.is_empty() {
+            radii = self.classifier_models().map_err(|(key, value, valid)| err(&key, value, &valid))?.into_iter().map(|(step, model)| (format!("classifiers.models.{}", step.name()), model.radius_m)).collect();
+        }
         // The surface check judges only the cells a radius inside the outline.
         for (key, m) in std::iter::once(("mould", &self.mould)).chain(self.transfer.as_ref().map(|t| ("transfer.mould", &t.mould))) {
             let narrowest = m.size_m[0].min(m.size_m[1]);
-            if c.enabled && 2.0 * c.radius_m >= narrowest {
-                return Err(err(
-                    "classifiers.radius_m",
-                    c.radius_m.to_string(),
-                    &format!("less than half of `{key}.size_m`'s shorter side, {narrowest} m (the surface check judges only the cells a radius inside the outline)"),
-                ));
+            for (radius_key, radius_m) in radii.iter().filter(|_| c.enabled) {
+                if 2.0 * radius_m >= narrowest {
+                    return Err(err(
+                        radius_key,
+                        if radius_key.starts_with("classifiers.models") { format!("a model of radius {radius_m} m") } else { radius_m.to_string() },
+                        &format!("less than half of `{key}.size_m`'s shorter side, {narrowest} m (the surface check judges only the cells a radius inside the outline)"),
+                    ));
+                }
             }
         }
         if c.search_iterations == 0 {
@@ -1090,6 +1165,25 @@ mod tests {
     /// The simulator's tables are checked when the file is read, under this file's keys:
     /// before, a bad roller width stopped the run in step II with step I's maps written,
     /// and the message named `roller.width_m`.
+    #[test]
+    fn classifier_model_files_are_read_with_the_scenario_and_every_checked_step_needs_one() {
+        let load = |sets: &[&str]| {
+            let o: Vec<Override> = sets.iter().map(|s| s.parse().expect("override")).collect();
+            Scenario::load(None, &o).map(|_| ()).map_err(|e| e.to_string())
+        };
+        // A file that is not there names the key and the path.
+        let err = load(&["classifiers.models.I=\"no/such/model.json\""]).expect_err("missing file");
+        assert!(err.contains("`classifiers.models.I`") && err.contains("no/such/model.json") && err.contains("cannot read model"), "{err}");
+        // Step II's file alone, while the run checks step I too: step I's key is named.
+        let err = load(&["strategy.steps=[\"I\", \"II\"]", "classifiers.models.II=\"no/such/model.json\""]).expect_err("no step I file");
+        assert!(err.contains("`classifiers.models.I` is missing") && err.contains("checks step I's surface"), "{err}");
+        // Step III has no surface check, so no classifier.
+        let err = load(&["classifiers.models.III=\"model.json\""]).expect_err("step III");
+        assert!(err.contains("III") && err.contains("expected one of `I`, `II`, `IV`"), "{err}");
+        // Without surface checks the files are not needed, nor read.
+        assert_eq!(load(&["classifiers.enabled=false", "classifiers.models.I=\"no/such/model.json\""]), Ok(()));
+    }
+
     #[test]
     fn the_simulators_tables_are_checked_on_reading_under_the_files_keys() {
         for (set, key) in [

@@ -56,6 +56,32 @@ pub struct SurfaceScan<'a> {
     pub world_from_camera: Option<Isometry3<f64>>,
 }
 
+/// An owned [`SurfaceScan`]: what a view becomes for the surface check
+/// ([`crate::georef::GeoView::surface_scan`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceScanBuf {
+    /// Organized cloud in the camera optical frame (NaN where invalid).
+    pub cloud_in_camera: OrganizedCloud,
+    /// Reflectance aligned with the cloud (NaN where invalid).
+    pub reflectance: Image<f32>,
+    /// Camera intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Pose of the camera in the world, if known.
+    pub world_from_camera: Option<Isometry3<f64>>,
+}
+
+impl SurfaceScanBuf {
+    /// The scan as the features borrow it.
+    pub fn as_scan(&self) -> SurfaceScan<'_> {
+        SurfaceScan {
+            cloud_in_camera: &self.cloud_in_camera,
+            reflectance: &self.reflectance,
+            intrinsics: &self.intrinsics,
+            world_from_camera: self.world_from_camera,
+        }
+    }
+}
+
 /// An `(H, W, K)` feature image, K fastest, NaN where a pixel has no features (invalid
 /// depth, or fewer than three neighbours).
 #[derive(Debug, Clone, PartialEq)]

@@ -19,5 +19,5 @@ pub mod profile;
 pub mod radii;
 pub mod reflectance;
 
-pub use image::{FEATURE_COUNT, FeatureError, FeatureImage, SurfaceScan, compute_features, feature_names};
+pub use image::{FEATURE_COUNT, FeatureError, FeatureImage, SurfaceScan, SurfaceScanBuf, compute_features, feature_names};
 pub use neighbourhood::Method;

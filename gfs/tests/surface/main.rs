@@ -3,6 +3,7 @@
 
 mod classification;
 mod features;
+mod part_check;
 mod radius_study;
 mod reference_data;
 mod scene;

@@ -15,6 +15,7 @@ mod features;
 mod radius_study;
 mod roughness;
 mod scan_files;
+mod surface;
 mod train;
 
 /// The geometric feedback system of a robotic concrete spraying cell.
@@ -32,6 +33,8 @@ struct Cli {
 enum Command {
     /// Fuse scans on the design, check thickness, write thickness.ply/png and summary.json.
     Thickness(thickness::Args),
+    /// Surface check of a part from its scans: quality.ply/png and summary.json on the design.
+    Surface(surface::Args),
     /// Fit a calibration (depth, reflectance, hand-eye, deposition) and write its file.
     #[command(subcommand)]
     Calibrate(calibrate::Command),
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
     gfs::cli::init_logging(cli.verbose);
     let result: anyhow::Result<()> = match cli.command {
         Command::Thickness(args) => thickness::run(args),
+        Command::Surface(args) => surface::run(args),
         Command::Calibrate(command) => calibrate::run(command),
         Command::Distance(args) => distance::run(args),
         Command::Roughness(args) => roughness::run(args),
