@@ -23,7 +23,8 @@
 //!                    scalar field intensity
 //! ```
 //!
-//! or a **georeferenced PLY cloud** file (points in the robot base frame, metres; optional
+//! ([`write_averaged`] writes the `depth.npy` form: what the GFS holds of a view once its
+//! frames are averaged), or a **georeferenced PLY cloud** file (points in the robot base frame, metres; optional
 //! scalar fields `intensity`, `reflectance`), for which no sensor position is known.
 
 use std::path::{Path, PathBuf};
@@ -205,6 +206,44 @@ impl CameraScan {
     }
 }
 
+/// The files [`write_averaged`] writes into a camera scan directory.
+pub const AVERAGED_SCAN_FILES: [&str; 5] = ["meta.json", "pose.json", "depth.npy", "intensity.npy", "depth_sigma.npy"];
+
+/// Writes one camera's averaged acquisition at one pose as a camera scan directory that
+/// [`Scan::load`] reads back as it was: `meta.json` (the intrinsics, `camera_id` and the
+/// `conditions`), `pose.json` (the reported flange pose), `depth.npy`, `intensity.npy` and
+/// `depth_sigma.npy`, all five together or none ([`io::write_together`]). The averaged
+/// frame's per-pixel sample counts and confidences are not kept: georeferencing does not
+/// read them.
+pub fn write_averaged(
+    dir: &Path,
+    camera_id: &str,
+    intrinsics: &Intrinsics,
+    pose: &ControllerPose,
+    conditions: &ViewConditions,
+    frame: &AveragedFrame,
+) -> Result<(), ScanError> {
+    let mut meta = serde_json::to_value(intrinsics).map_err(|e| IoError::format(dir.join("meta.json"), e.to_string()))?;
+    meta["camera_id"] = camera_id.into();
+    if let Some(t) = conditions.temperature_c {
+        meta["temperature_c"] = t.into();
+    }
+    if let Some(e) = conditions.exposure_us {
+        meta["exposure_us"] = e.into();
+    }
+    let meta = serde_json::to_string_pretty(&meta).map_err(|e| IoError::format(dir.join("meta.json"), e.to_string()))?;
+    let pose = serde_json::to_string_pretty(pose).map_err(|e| IoError::format(dir.join("pose.json"), e.to_string()))?;
+    let [meta_name, pose_name, depth, intensity, sigma] = AVERAGED_SCAN_FILES;
+    io::write_together(dir, &AVERAGED_SCAN_FILES, |staging| {
+        io::write_atomic(&staging.join(meta_name), |w| std::io::Write::write_all(w, meta.as_bytes()))?;
+        io::write_atomic(&staging.join(pose_name), |w| std::io::Write::write_all(w, pose.as_bytes()))?;
+        io::npy::write_image(&staging.join(depth), &frame.depth_m)?;
+        io::npy::write_image(&staging.join(intensity), &frame.intensity)?;
+        io::npy::write_image(&staging.join(sigma), &frame.depth_sigma_m)
+    })?;
+    Ok(())
+}
+
 /// Loads scans and georeferences them with the cameras' calibrations: camera scans get
 /// their camera model from `calibrations` (by `camera_id`, or the only hand–eye camera),
 /// PLY clouds are used as they are.
@@ -368,4 +407,32 @@ fn load_cloud(path: &Path) -> Result<GeoView, ScanError> {
         intensity: cloud.scalar("intensity").map_or(nan, <[f32]>::to_vec),
         reflectance: cloud.scalar("reflectance").map(<[f32]>::to_vec),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::BrownConrady;
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+    #[test]
+    fn an_averaged_scan_written_reads_back_as_it_was() {
+        let intrinsics = Intrinsics { width: 4, height: 3, fx: 500.0, fy: 501.0, cx: 1.5, cy: 1.0, distortion: BrownConrady { k1: 0.01, ..BrownConrady::default() } };
+        let depth = Image { width: 4, height: 3, data: vec![0.4, 0.41, f32::NAN, 0.42, 0.43, 0.44, 0.45, 0.46, 0.47, 0.48, 0.49, 0.5] };
+        let mut frame = AveragedFrame::from_depth(depth.clone(), 1e-4, Some(depth.map(|z| 1000.0 * z)));
+        frame.depth_sigma_m.data[1] = 2e-4;
+        let pose = ControllerPose::from_isometry(&Isometry3::from_parts(Translation3::new(1.2, -0.1, 0.9), UnitQuaternion::from_euler_angles(3.1, 0.1, -0.4)));
+        let conditions = ViewConditions { temperature_c: Some(31.5), exposure_us: Some(250.0) };
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("scan");
+        write_averaged(&path, "cam2", &intrinsics, &pose, &conditions, &frame).expect("writes");
+        let Scan::Camera(scan) = Scan::load(&path).expect("reads") else { panic!("a camera scan") };
+        assert_eq!((scan.camera_id.as_deref(), scan.intrinsics, scan.pose), (Some("cam2"), intrinsics, Some(pose)));
+        assert_eq!((scan.conditions.temperature_c, scan.conditions.exposure_us), (Some(31.5), Some(250.0)));
+        let ScanData::Averaged(back) = &scan.data else { panic!("an averaged scan") };
+        let bits = |i: &Image<f32>| i.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back.depth_m), bits(&frame.depth_m));
+        assert_eq!(bits(&back.intensity), bits(&frame.intensity));
+        assert_eq!(bits(&back.depth_sigma_m), bits(&frame.depth_sigma_m));
+    }
 }

@@ -23,6 +23,8 @@
 //! GFS's fits. The truth (true mounts, true planes) is used only to score the results and, for
 //! the plane captures, as the known plane poses a lab rail provides.
 
+use std::path::Path;
+
 use anyhow::{Context, Result, bail};
 use gfs::acquisition::AcquisitionConfig;
 use gfs::acquisition::AveragedFrame;
@@ -673,6 +675,46 @@ pub fn features_of(camera: &CameraModel, data: &CellData, radius_m: f64, wet_min
         features.reject_near_orthogonal(&scan, incidence).context("rejecting near-orthogonal pixels")?;
     }
     Ok(features)
+}
+
+/// Writes the GFS's calibrations into `dir` as the cell's calibration files (the format `gfs
+/// thickness --calibration` and `gfs surface --calibration` read): per camera
+/// `hand_eye_<camera>.json` (the fitted mount, or the drawing's when the hand–eye
+/// calibration is off: its report says which), `reflectance_<camera>.json` and, when
+/// compensated, `depth_<camera>.json`; and `deposition.json`.
+pub fn write_calibration_files(dir: &Path, cameras: &[CameraModel], hand_eye: &[HandEyeOutcome], deposition: &DepositionRelation) -> Result<()> {
+    use gfs::calibration_file::{Calibration, CalibrationFile};
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let write = |name: String, camera: Option<&str>, calibration: Calibration, report: serde_json::Value| {
+        let path = dir.join(name);
+        CalibrationFile::new(camera, calibration, report).write(&path).with_context(|| format!("writing {}", path.display()))
+    };
+    for (i, camera) in cameras.iter().enumerate() {
+        let id = camera.camera_id.as_str();
+        let (mount, source) = match hand_eye.get(i) {
+            Some(h) => (h.calibration.clone(), "fitted"),
+            None => (
+                HandEyeCalibration {
+                    tool0_from_camera: camera.tool0_from_camera,
+                    rms_residual_m: 0.0,
+                    max_residual_m: 0.0,
+                    translation_sigma_m: [0.0; 3],
+                    rotation_sigma_rad: [0.0; 3],
+                    observations: 0,
+                    target_base_m: Vec::new(),
+                },
+                "drawing",
+            ),
+        };
+        write(format!("hand_eye_{id}.json"), Some(id), Calibration::HandEye(mount), serde_json::json!({ "mount": source }))?;
+        if let Some(r) = &camera.reflectance {
+            write(format!("reflectance_{id}.json"), Some(id), Calibration::Reflectance(r.clone()), serde_json::Value::Null)?;
+        }
+        if let Some(d) = &camera.depth_compensation {
+            write(format!("depth_{id}.json"), Some(id), Calibration::Depth(d.clone()), serde_json::Value::Null)?;
+        }
+    }
+    write("deposition.json".into(), None, Calibration::Deposition(*deposition), serde_json::Value::Null)
 }
 
 /// Trains one classifier per checked step from labelled views.

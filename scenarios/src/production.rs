@@ -356,6 +356,7 @@ fn commission(
     bar.set_message("commissioning: deposition test passes");
     let (deposition, passes) = commissioning::deposition_test_passes(scenario, sim::rng::sub_seed(seed, "test-passes"))?;
     timing.test_passes_wall_s = lap();
+    commissioning::write_calibration_files(&out_dir.join("calibration"), &cameras, &hand_eye, &deposition)?;
     report.deposition = Some(deposition);
     report.test_passes = passes;
     let footprint = scenario.gfs.footprint_m2;
@@ -686,6 +687,15 @@ fn score(
                 outputs: name,
             },
         );
+    }
+    if scenario.outputs.scans {
+        let dir = out_dir.join(format!("scan_{}_{scan_index}", step.name()));
+        for (k, view) in data.iter().enumerate() {
+            let conditions = gfs::georef::ViewConditions { temperature_c: Some(view.temperature_c), exposure_us: Some(view.exposure_us) };
+            let path = dir.join(format!("view_{k:02}_{}", view.camera_id));
+            gfs::scan::write_averaged(&path, &view.camera_id, &view.intrinsics, &view.pose, &conditions, &view.averaged)
+                .with_context(|| format!("writing the scan {}", path.display()))?;
+        }
     }
     if let Some(map) = inspection.surface.as_ref().filter(|_| scenario.outputs.maps || scenario.outputs.clouds) {
         let dir = out_dir.join(format!("quality_{}_{scan_index}", step.name()));

@@ -761,11 +761,16 @@ pub struct OutputSpec {
     /// the format `gfs train` writes): for `gfs classify` and `gfs surface`, or for another
     /// run's `classifiers.models`.
     pub models: bool,
+    /// Every scan's views as the cell's camera scan directories
+    /// (`scan_<step>_<k>/view_<nn>_<camera>/`: meta.json, pose.json and the averaged
+    /// depth, intensity and uncertainty, 3.7 MB a 640 × 480 view), for `gfs thickness --scan` and
+    /// `gfs surface --scan` with the run's `calibration/` files and design exports.
+    pub scans: bool,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { maps: true, clouds: true, models: true }
+        Self { maps: true, clouds: true, models: true, scans: false }
     }
 }
 

@@ -94,7 +94,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         100.0 * summary.desired_fraction,
         100.0 * summary.observed_fraction,
         to_work.len(),
-        to_work.iter().map(|r| r.geometry.area_m2).sum::<f64>(),
+        to_work.iter().fold(0.0, |sum, r| sum + r.geometry.area_m2),
         summary.regions.len() - to_work.len(),
         args.out.display()
     );

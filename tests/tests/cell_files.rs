@@ -1,0 +1,75 @@
+//! What a run writes as a real cell's files — the scans (`outputs.scans`), the calibration
+//! files, the classifier models and the design exports — hold everything the loop's checks
+//! used: the GFS reading only those files (as `gfs thickness` and `gfs surface` do) fuses
+//! the same thickness and draws the same surface map, to the bit.
+
+use std::path::{Path, PathBuf};
+
+use gfs::acquisition::AcquisitionConfig;
+use gfs::calibration_file::CalibrationSet;
+use gfs::design::DesignMesh;
+use gfs::design_grid::DesignGrid;
+use gfs::fusion::{self, FusionConfig};
+use gfs::model_file::SurfaceModel;
+use gfs::quality::QualityOptions;
+use gfs::steps::CheckedStep;
+use gfs::surface_map;
+use spraycell_tests::{ci_size, load, panel};
+
+/// The entries of `dir`, sorted, with the extension `ext` if given.
+fn entries(dir: &Path, ext: Option<&str>) -> Vec<PathBuf> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.expect("an entry").path())
+        .filter(|p| ext.is_none_or(|x| p.extension().is_some_and(|e| e == x)))
+        .collect();
+    paths.sort();
+    paths
+}
+
+#[test]
+fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks() {
+    let mut edits = ci_size();
+    edits.push(panel(0.3, 0.25));
+    edits.push(("classifiers.manual_samples", toml::Value::Integer(6)));
+    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into()])));
+    edits.push(("outputs.scans", toml::Value::Boolean(true)));
+    let scenario = load("quickstart", &edits);
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let out = dir.path();
+    let report = scenarios::runner::run_to_dir(&scenario, out, false, None).unwrap_or_else(|e| panic!("{e:#}"));
+    assert!(report.thickness["I"].checks.len() == 1 && report.classification["I"].contains_key("robotic_flat"), "one check of step I");
+
+    // Only the files: the scan's view directories, the calibration files, the design.
+    let scans = entries(&out.join("scan_I_0"), None);
+    assert_eq!(scans.len(), 4 * report.timing.steps["I"].scans, "{scans:?}");
+    let calibrations = CalibrationSet::read(&entries(&out.join("calibration"), Some("json"))).expect("calibration files");
+    let views = gfs::scan::load_views(&scans, &calibrations, &AcquisitionConfig::default()).expect("the scans");
+    let design = DesignMesh::from_file(&out.join("design_gfrc.stl")).expect("the design export");
+    let grid = DesignGrid::new(&design, scenario.design.check_cell_m).expect("a grid");
+
+    // Thickness: the fused deviation of every cell, as the run's map gives it.
+    let wet = FusionConfig { wet: true, wet_min_incidence_rad: scenario.gfs.wet_min_incidence_deg.to_radians(), ..FusionConfig::default() };
+    let fused = fusion::fuse(&grid, &views, &wet).expect("fuses");
+    let map = gfs::io::ply::read(&out.join("thickness_I_0/thickness.ply")).expect("the run's thickness map");
+    let run_mm: Vec<u32> = map.scalar("deviation_mm").expect("deviation_mm").iter().map(|v| v.to_bits()).collect();
+    let files_mm: Vec<u32> = (0..grid.len()).filter(|&i| grid.is_on_design(i)).map(|i| (fused.deviation_m[i] * 1e3).to_bits()).collect();
+    assert!(fused.stats.accepted > 0);
+    assert!(run_mm == files_mm, "the fused deviations differ from the run's in {} of {} cells", run_mm.iter().zip(&files_mm).filter(|(a, b)| a != b).count(), run_mm.len());
+
+    // Surface: the run's step I model on the same views gives the run's map, file for file.
+    let model = SurfaceModel::load(&out.join("models/classifier_I.json"), Some(CheckedStep::I)).expect("the run's model");
+    let options = QualityOptions {
+        footprint_m2: scenario.gfs.footprint_m2,
+        bilateral_sigma_px: scenario.gfs.bilateral_sigma_px,
+        wet_min_incidence_rad: scenario.gfs.wet_min_incidence_rad(),
+        ..QualityOptions::default()
+    };
+    let check = surface_map::check_part(&grid, &model, &views, &options).expect("checks the surface");
+    let again = out.join("from_files");
+    surface_map::write_outputs(&again, &grid, &check.map).expect("writes the map");
+    for name in ["quality.ply", "quality.png", "summary.json"] {
+        let read = |d: &Path| std::fs::read(d.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(read(&out.join("quality_I_0")) == read(&again), "{name} differs from the run's");
+    }
+}
