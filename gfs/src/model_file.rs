@@ -129,6 +129,21 @@ impl SurfaceModel {
             && model.step != expected {
                 return Err(ModelFileError::Step { path: path.into(), found: model.step.name(), expected: expected.name() });
             }
+        // The features this gfs computes, by name and order: a model of another feature set
+        // would fail on its first image, after a step's work.
+        let names = crate::features::feature_names();
+        if model.feature_names != names {
+            let differ = model.feature_names.iter().zip(&names).position(|(a, b)| a != b).unwrap_or(model.feature_names.len().min(names.len()));
+            return Err(ModelFileError::Inconsistent {
+                path: path.into(),
+                message: format!(
+                    "its {} features are not the {} this gfs computes (they differ from position {differ}, {:?}): retrain it with `gfs train`",
+                    model.feature_names.len(),
+                    names.len(),
+                    model.feature_names.get(differ).map_or("(none)", String::as_str)
+                ),
+            });
+        }
         if model.selected.len() != model.forest.n_features() || model.selected.iter().any(|&i| i >= model.feature_names.len()) {
             return Err(ModelFileError::Inconsistent {
                 path: path.into(),

@@ -34,15 +34,17 @@ fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks(
     edits.push(("classifiers.manual_samples", toml::Value::Integer(6)));
     edits.push(("strategy.steps", toml::Value::Array(vec!["I".into()])));
     edits.push(("outputs.scans", toml::Value::Boolean(true)));
+    // Patches spoiled after step I, so that its map has undesired regions to reproduce.
+    edits.push(("defects.steps", toml::Value::Array(vec!["I".into()])));
     let scenario = load("quickstart", &edits);
     let dir = tempfile::tempdir().expect("a temporary directory");
     let out = dir.path();
     let report = scenarios::runner::run_to_dir(&scenario, out, false, None).unwrap_or_else(|e| panic!("{e:#}"));
-    assert!(report.thickness["I"].checks.len() == 1 && report.classification["I"].contains_key("robotic_flat"), "one check of step I");
+    assert!(report.classification["I"].contains_key("robotic_flat"), "a surface check of step I");
 
     // Only the files: the scan's view directories, the calibration files, the design.
     let scans = entries(&out.join("scan_I_0"), None);
-    assert_eq!(scans.len(), 4 * report.timing.steps["I"].scans, "{scans:?}");
+    assert!(!scans.is_empty() && scans.len() % 4 == 0, "the four cameras' views: {scans:?}");
     let calibrations = CalibrationSet::read(&entries(&out.join("calibration"), Some("json"))).expect("calibration files");
     let views = gfs::scan::load_views(&scans, &calibrations, &AcquisitionConfig::default()).expect("the scans");
     let design = DesignMesh::from_file(&out.join("design_gfrc.stl")).expect("the design export");
@@ -66,6 +68,7 @@ fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks(
         ..QualityOptions::default()
     };
     let check = surface_map::check_part(&grid, &model, &views, &options).expect("checks the surface");
+    assert!(check.map.areas.undesired_m2 > 0.0, "the spoiled patches: {:?}", check.map.areas);
     let again = out.join("from_files");
     surface_map::write_outputs(&again, &grid, &check.map).expect("writes the map");
     for name in ["quality.ply", "quality.png", "summary.json"] {

@@ -90,6 +90,12 @@ fn forest_separates_smooth_from_rough_surface_and_round_trips() {
     std::fs::write(&path, text).expect("write");
     let err = SurfaceModel::load(&path, None).expect_err("version 2");
     assert!(matches!(err, ModelFileError::Version { found: 2, .. }), "{err}");
+    // A model of another feature set is refused when it is read, not on its first image.
+    outcome.model.save(&path).expect("saves");
+    let text = std::fs::read_to_string(&path).expect("read").replacen("\"planarity\"", "\"planarity_v0\"", 1);
+    std::fs::write(&path, text).expect("write");
+    let err = SurfaceModel::load(&path, None).expect_err("renamed feature");
+    assert!(matches!(err, ModelFileError::Inconsistent { .. }) && err.to_string().contains("\"planarity_v0\""), "{err}");
 }
 
 #[test]

@@ -26,6 +26,9 @@ pub struct ClassifyArgs {
     /// Tool footprint in mm² (patches smaller than this are removed).
     #[arg(long, default_value_t = 2500.0)]
     footprint_mm2: f64,
+    /// Spatial sigma of the bilateral filter of the probabilities, pixels.
+    #[arg(long, default_value_t = QualityOptions::default().bilateral_sigma_px)]
+    bilateral_sigma_px: f64,
     /// Output directory: p_desired.npy, label.png, label_filtered.png, quality.png,
     /// quality.ply, summary.json.
     #[arg(long)]
@@ -36,7 +39,10 @@ pub struct ClassifyArgs {
 pub fn run(args: ClassifyArgs) -> anyhow::Result<()> {
     let model = SurfaceModel::load(&args.model, None)?;
     let files = ScanFiles::read(&args.depth, &args.reflectance, &args.meta)?;
-    let options = QualityOptions { footprint_m2: args.footprint_mm2 * 1e-6, ..QualityOptions::default() };
+    if !(args.bilateral_sigma_px.is_finite() && args.bilateral_sigma_px > 0.0) {
+        anyhow::bail!("--bilateral-sigma-px {} must be a positive number", args.bilateral_sigma_px);
+    }
+    let options = QualityOptions { footprint_m2: args.footprint_mm2 * 1e-6, bilateral_sigma_px: args.bilateral_sigma_px, ..QualityOptions::default() };
     let map = check_surface(&model, &files.scan(), &options)?;
     let cloud = match files.world_from_camera {
         Some(t) => files.cloud.transformed(&t),

@@ -42,6 +42,9 @@ pub struct Args {
     /// view's map, and smaller regions on the part are listed but not worked again.
     #[arg(long, default_value_t = 2500.0)]
     footprint_mm2: f64,
+    /// Spatial sigma of the bilateral filter of the probabilities, pixels.
+    #[arg(long, default_value_t = QualityOptions::default().bilateral_sigma_px)]
+    bilateral_sigma_px: f64,
     /// The surface is wet: pixels seen within --wet-cone-deg of orthogonal are not
     /// classified (their glints read as texture); another view covers them.
     #[arg(long)]
@@ -56,7 +59,7 @@ pub struct Args {
 
 /// Runs `gfs surface`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    for (name, value) in [("--cell-mm", args.cell_mm), ("--footprint-mm2", args.footprint_mm2), ("--wet-cone-deg", args.wet_cone_deg)] {
+    for (name, value) in [("--cell-mm", args.cell_mm), ("--footprint-mm2", args.footprint_mm2), ("--wet-cone-deg", args.wet_cone_deg), ("--bilateral-sigma-px", args.bilateral_sigma_px)] {
         if !(value.is_finite() && value > 0.0) {
             bail!("{name} {value} must be a positive number");
         }
@@ -66,6 +69,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let options = QualityOptions {
         footprint_m2: args.footprint_mm2 * 1e-6,
+        bilateral_sigma_px: args.bilateral_sigma_px,
         wet_min_incidence_rad: args.wet.then(|| args.wet_cone_deg.to_radians()),
         ..QualityOptions::default()
     };
