@@ -44,7 +44,7 @@ fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks(
 
     // Only the files: the scan's view directories, the calibration files, the design.
     let scans = entries(&out.join("scan_I_0"), None);
-    assert!(!scans.is_empty() && scans.len() % 4 == 0, "the four cameras' views: {scans:?}");
+    assert!(!scans.is_empty() && scans.len().is_multiple_of(4), "the four cameras' views: {scans:?}");
     let calibrations = CalibrationSet::read(&entries(&out.join("calibration"), Some("json"))).expect("calibration files");
     let views = gfs::scan::load_views(&scans, &calibrations, &AcquisitionConfig::default()).expect("the scans");
     let design = DesignMesh::from_file(&out.join("design_gfrc.stl")).expect("the design export");
