@@ -174,8 +174,11 @@ impl CalibrationFile {
             });
         }
         let file: Self = serde_json::from_str(&text).map_err(json)?;
-        if let Calibration::Deposition(d) = &file.calibration {
-            d.validate().map_err(|e| CalibrationFileError::Json { path: path.to_owned(), message: e.to_string() })?;
+        let invalid = |message: String| CalibrationFileError::Json { path: path.to_owned(), message };
+        match &file.calibration {
+            Calibration::Deposition(d) => d.validate().map_err(|e| invalid(e.to_string()))?,
+            Calibration::Reflectance(r) => r.validate().map_err(|e| invalid(e.to_string()))?,
+            Calibration::Depth(_) | Calibration::HandEye(_) => {}
         }
         Ok(file)
     }

@@ -116,6 +116,41 @@ fn row(range_m: f64, incidence_rad: f64) -> [f64; 6] {
 }
 
 impl ReflectanceCalibration {
+    /// Checks a calibration read from a file: finite coefficients, a fitted range of
+    /// distances and incidences that a camera can have, and a model whose intensity for a
+    /// unit reflectance is a positive finite number over that range (at the reference
+    /// exposure of 1 ms), so that every reflectance it gives there is finite.
+    pub fn validate(&self) -> Result<(), ReflectanceError> {
+        let bad = |name: &str, value: f64, valid: &'static str| Err(ReflectanceError::BadParameter { name: name.to_owned(), value, valid });
+        for (k, &b) in self.coefficients.iter().enumerate() {
+            if !b.is_finite() {
+                return bad(&format!("coefficients[{k}]"), b, "a finite number");
+            }
+        }
+        if !self.exposure_exponent.is_finite() {
+            return bad("exposure_exponent", self.exposure_exponent, "a finite number");
+        }
+        let (near, far) = self.fitted_range_m;
+        if !(near.is_finite() && near > 0.0) {
+            return bad("fitted_range_m[0]", near, "a positive distance, metres");
+        }
+        if !(far.is_finite() && far >= near) {
+            return bad("fitted_range_m[1]", far, "a finite distance not below fitted_range_m[0], metres");
+        }
+        if !(self.fitted_max_incidence_rad.is_finite() && (0.0..=std::f64::consts::FRAC_PI_2).contains(&self.fitted_max_incidence_rad)) {
+            return bad("fitted_max_incidence_rad", self.fitted_max_incidence_rad, "an angle from 0 to pi/2, radians");
+        }
+        for range_m in [near, far] {
+            for incidence_rad in [0.0, self.fitted_max_incidence_rad] {
+                let unit = 1.0 / self.reflectance(1.0, range_m, incidence_rad, 1000.0);
+                if !(unit.is_finite() && unit > 0.0) {
+                    return bad("coefficients", unit, "a model whose intensity for a unit reflectance is positive and finite over the fitted range");
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Reflectance of one observation.
     pub fn reflectance(&self, intensity: f64, range_m: f64, incidence_rad: f64, exposure_us: f64) -> f64 {
         let r = row(range_m, incidence_rad);
@@ -332,6 +367,15 @@ mod tests {
             let got = cal.reflectance(i, r, angle.to_radians(), 500.0);
             assert!((got / rho - 1.0).abs() < 0.01, "rho {rho} r {r} angle {angle}: got {got}");
         }
+        // A fitted calibration is valid; one that overflows over its range, or has a
+        // fitted range no camera has, is not.
+        assert!(cal.validate().is_ok());
+        let mut huge = cal.clone();
+        huge.coefficients[0] = 1e308;
+        assert!(huge.validate().expect_err("overflows").to_string().contains("unit reflectance is positive and finite"));
+        let mut behind = cal.clone();
+        behind.fitted_range_m = (-0.1, 0.8);
+        assert!(behind.validate().expect_err("negative range").to_string().contains("fitted_range_m[0]"));
     }
 
     #[test]

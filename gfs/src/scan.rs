@@ -327,10 +327,15 @@ fn load_camera(dir: &Path) -> Result<CameraScan, ScanError> {
         let intensity = read_optional_f32(dir, "intensity.npy")?;
         if let Some(i) = &intensity {
             check("intensity.npy", (i.width, i.height))?;
+            // NaN marks a pixel without intensity; anything else is a measured return.
+            check_values(&dir.join("intensity.npy"), i, |v| v.is_nan() || (v.is_finite() && v >= 0.0), "an intensity (NaN where there is none) must be a finite number, not negative")?;
         }
         let mut frame = AveragedFrame::from_depth(depth, DEFAULT_DEPTH_SIGMA_M, intensity);
         if let Some(sigma) = read_optional_f32(dir, "depth_sigma.npy")? {
             check("depth_sigma.npy", (sigma.width, sigma.height))?;
+            // Only where the depth is valid: the fusion weighs each observation by it.
+            let valid = Image { width: sigma.width, height: sigma.height, data: sigma.data.iter().zip(&frame.depth_m.data).map(|(&s, z)| if z.is_finite() { s } else { 1.0 }).collect() };
+            check_values(&dir.join("depth_sigma.npy"), &valid, |v| v.is_finite() && v > 0.0, "the depth uncertainty of a valid depth pixel must be a positive finite number of metres")?;
             frame.depth_sigma_m = sigma;
         }
         ScanData::Averaged(Box::new(frame))
@@ -384,6 +389,17 @@ fn read_u16(path: &Path) -> Result<Image<u16>, IoError> {
     if path.extension().is_some_and(|e| e == "npy") { io::npy::read_image::<u16>(path) } else { io::png16::read_u16(path) }
 }
 
+/// An error naming `path` and the first pixel of `image` that `valid` refuses.
+fn check_values(path: &Path, image: &Image<f32>, valid: impl Fn(f32) -> bool, rule: &str) -> Result<(), ScanError> {
+    match image.data.iter().position(|&v| !valid(v)) {
+        None => Ok(()),
+        Some(i) => Err(ScanError::Layout {
+            path: path.to_owned(),
+            message: format!("pixel (x {}, y {}) is {}: {rule}", i % image.width.max(1), i / image.width.max(1), image.data[i]),
+        }),
+    }
+}
+
 fn read_optional_f32(dir: &Path, name: &str) -> Result<Option<Image<f32>>, IoError> {
     let path = dir.join(name);
     if path.is_file() { io::npy::read_image::<f32>(&path).map(Some) } else { Ok(None) }
@@ -434,5 +450,20 @@ mod tests {
         assert_eq!(bits(&back.depth_m), bits(&frame.depth_m));
         assert_eq!(bits(&back.intensity), bits(&frame.intensity));
         assert_eq!(bits(&back.depth_sigma_m), bits(&frame.depth_sigma_m));
+        // A negative intensity, or no uncertainty where the depth is valid, is refused
+        // naming the file and the pixel; NaN marks a pixel without either.
+        for (name, value, message) in [("intensity.npy", -2.0, "pixel (x 1, y 0) is -2"), ("depth_sigma.npy", f32::NAN, "pixel (x 1, y 0) is NaN")] {
+            let mut image: Image<f32> = io::npy::read_image(&path.join(name)).expect("reads");
+            image.data[1] = value;
+            io::npy::write_image(&path.join(name), &image).expect("writes");
+            let err = Scan::load(&path).expect_err(name).to_string();
+            assert!(err.contains(name) && err.contains(message), "{err}");
+            image.data[1] = 1e-4;
+            io::npy::write_image(&path.join(name), &image).expect("writes");
+        }
+        let mut sigma: Image<f32> = io::npy::read_image(&path.join("depth_sigma.npy")).expect("reads");
+        sigma.data[2] = f32::NAN;
+        io::npy::write_image(&path.join("depth_sigma.npy"), &sigma).expect("writes");
+        assert!(Scan::load(&path).is_ok(), "NaN uncertainty where the depth is invalid");
     }
 }

@@ -154,6 +154,18 @@ def build_templates(root: Path, bins: Path, reference: Path):
     classify = [gfs, "classify", "--model", "model.json", "--depth", "img0/depth.npy", "--reflectance",
                 "img0/reflectance.npy", "--meta", "img0/meta.json", "--out", "o"]
 
+    # A run's export, as a real cell's files: scans, calibration files, a trained model.
+    export = root / "export"
+    subprocess.run([spraycell, "run", "--out", str(export), "--set", "outputs.scans=true", "--set", 'strategy.steps=["I"]',
+                    "--set", "scan.frames=5", "--set", "classifiers.manual_samples=6", "--set", "classifiers.search_iterations=1",
+                    "--set", "outputs.maps=false", "--set", "outputs.clouds=false"], check=True, capture_output=True)
+    views = sorted(str(p.relative_to(export)) for p in (export / "scan_I_0").iterdir())
+    calibrations = sorted(str(p.relative_to(export)) for p in (export / "calibration").iterdir())
+    surface = [gfs, "surface", "--scan", *views, "--design", "design_gfrc.stl", "--model", "models/classifier_I.json",
+               "--calibration", *calibrations, "--cell-mm", "5", "--wet", "--out", "o"]
+    export_thickness = [gfs, "thickness", "--scan", *views, "--design", "design_gfrc.stl", "--calibration", *calibrations,
+                        "--low", "-2", "--high", "4", "--cell-mm", "5", "--wet", "--out", "o"]
+
     # Robot, scene, scenario and sweep files from the repository.
     files = root / "files"
     files.mkdir()
@@ -180,6 +192,11 @@ def build_templates(root: Path, bins: Path, reference: Path):
         ("surface model", model, "model.json", False, classify, 60),
         ("reflectance image", model, "img0/reflectance.npy", True, classify, 60),
         ("label image", model, "labels.npy", True, train, 60),
+        ("exported intensity", export, "scan_I_0/view_00_cam0/intensity.npy", True, surface, 60),
+        ("exported depth uncertainty", export, "scan_I_0/view_00_cam0/depth_sigma.npy", True, export_thickness, 60),
+        ("reflectance calibration", export, "calibration/reflectance_cam0.json", False, surface, 60),
+        ("deposition calibration", export, "calibration/deposition.json", False, export_thickness, 60),
+        ("exported model", export, "models/classifier_I.json", False, surface, 60),
         ("URDF (fk)", files, "robot.urdf", False, [spraycell, "robot", "fk", "--joints", "0.1,0.2,0.3,0.4,0.5,0.6"] + urdf, 30),
         ("URDF (ik)", files, "robot.urdf", False, [spraycell, "robot", "ik", "--position", "1.5,0,1", "--quaternion", "0,1,0,0"] + urdf, 30),
         ("scene file", files, "scene.toml", False, [spraycell, "render", "scene.toml", "--out", "o"], 60),
@@ -209,11 +226,15 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", type=Path, required=True, help="work folder (failures are kept in OUT/failures)")
     ap.add_argument("--reference-data", type=Path, default=REPO.parent / "shared/reference-data")
+    ap.add_argument("--only", action="append", default=[], metavar="TEXT",
+                    help="only the kinds of file whose name contains TEXT (repeatable; default: all)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     templates = Path(tempfile.mkdtemp(prefix="templates_", dir=args.out))
     failures = 0
     for name, folder, target, binary, cmd, timeout in build_templates(templates, args.bin, args.reference_data):
+        if args.only and not any(text in name for text in args.only):
+            continue
         rng = random.Random(f"{args.seed}/{name}")
         original = (folder / target).read_bytes()
         # The unmutated input must pass (the scenario may only run out of time): otherwise
