@@ -31,7 +31,7 @@ use crate::defects;
 use crate::inspection::{AveragedView, Design, GfsStation, Inspection, cell_data};
 use crate::metrics;
 use crate::recording::Recording;
-use crate::report::{ClassificationScore, ClassifierSource, CommissioningReport, CommissioningTiming, DecisionEntry, DeliberateDefectEntry, Report, SkippedMeshReport, ThicknessCheckReport};
+use crate::report::{ClassificationScore, ClassifierOrigin, ClassifierSource, CommissioningReport, CommissioningTiming, DecisionEntry, DeliberateDefectEntry, Report, SkippedMeshReport, ThicknessCheckReport};
 use crate::scenario::{Scenario, StrategyKind};
 
 /// Modelled GFS processing time per view, seconds, added to the cell clock so that runs stay
@@ -373,7 +373,7 @@ fn commission(
         let models = scenario.classifier_models().map_err(|(key, value, valid)| anyhow!("`{key}` is {value}, expected {valid}"))?;
         for (step, model) in &models {
             let file = scenario.classifiers.models.get(*step).map(|f| scenario.dir.join(f).display().to_string());
-            report.classifiers.push(ClassifierSource { step: step.name().to_owned(), source: "loaded", file, radius_m: model.radius_m });
+            report.classifiers.push(ClassifierSource { step: step.name().to_owned(), source: ClassifierOrigin::Loaded, file, radius_m: model.radius_m });
         }
         timing.training_wall_s = lap();
         models
@@ -412,7 +412,7 @@ fn commission(
             } else {
                 None
             };
-            report.classifiers.push(ClassifierSource { step: step.name().to_owned(), source: "trained", file, radius_m: model.radius_m });
+            report.classifiers.push(ClassifierSource { step: step.name().to_owned(), source: ClassifierOrigin::Trained, file, radius_m: model.radius_m });
         }
         models
     };

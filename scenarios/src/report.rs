@@ -134,14 +134,24 @@ pub struct CheckScore {
     pub confusion: ConfusionMatrix,
 }
 
+/// How the GFS got a classifier.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClassifierOrigin {
+    /// Trained from the run's manual samples; its file is the model the run wrote, relative
+    /// to the output directory.
+    Trained,
+    /// Loaded from `classifiers.models`; its file is the one read.
+    Loaded,
+}
+
 /// Where the GFS's classifier of one checked step came from.
 #[derive(Debug, Clone, Serialize)]
 pub struct ClassifierSource {
     /// The checked step (`I`, `II`, `IV`).
     pub step: String,
-    /// `trained` (from the run's manual samples; the file is the model the run wrote,
-    /// relative to the output directory) or `loaded` (`classifiers.models`; the file read).
-    pub source: &'static str,
+    /// Trained in the run or loaded from a file.
+    pub source: ClassifierOrigin,
     /// The model file, if any (a run with `outputs.models = false` writes none).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
@@ -658,7 +668,7 @@ impl Report {
                 h.poses_reached
             );
         }
-        let loaded: Vec<String> = c.classifiers.iter().filter(|m| m.source == "loaded").map(|m| format!("{} from {}", m.step, m.file.as_deref().unwrap_or("?"))).collect();
+        let loaded: Vec<String> = c.classifiers.iter().filter(|m| m.source == ClassifierOrigin::Loaded).map(|m| format!("{} from {}", m.step, m.file.as_deref().unwrap_or("?"))).collect();
         if !loaded.is_empty() {
             let _ = writeln!(s, "  classifiers loaded (classifiers.models), not trained in the run: {}", loaded.join(", "));
         }

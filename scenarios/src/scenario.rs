@@ -836,7 +836,8 @@ impl Scenario {
     }
 
     /// The classifiers of `[classifiers.models]`, read from their files, for every
-    /// step this run checks; an error `(key, value, valid)` for a step the run checks
+    /// step this run checks (the scenario's check reads them to find a bad file before the
+    /// run; the commissioning reads them again to use them); an error `(key, value, valid)` for a step the run checks
     /// without a file, or a file that cannot be read as that step's model. Empty when the
     /// classifiers are trained in the run.
     pub(crate) fn classifier_models(&self) -> Result<Vec<(gfs::steps::CheckedStep, gfs::model_file::SurfaceModel)>, (String, String, String)> {

@@ -70,7 +70,7 @@ fn the_classifiers_a_run_writes_reproduce_its_checks_when_another_run_loads_them
     }
     let loading = load("quickstart", &loading_edits);
     let loaded = run(&loading);
-    assert!(loaded.commissioning.classifiers.iter().all(|c| c.source == "loaded"), "{:?}", loaded.commissioning.classifiers);
+    assert!(loaded.commissioning.classifiers.iter().all(|c| c.source == scenarios::report::ClassifierOrigin::Loaded), "{:?}", loaded.commissioning.classifiers);
     assert!(loaded.commissioning.manual_validation.is_empty());
     assert!(loaded.classification["I"].contains_key("robotic_flat") && loaded.classification["II"].contains_key("robotic_flat"));
     let (a, b) = (without_classifier_source(&trained), without_classifier_source(&loaded));
