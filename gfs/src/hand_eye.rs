@@ -94,6 +94,23 @@ pub struct HandEyeCalibration {
     pub target_base_m: Vec<[f64; 3]>,
 }
 
+impl HandEyeCalibration {
+    /// A mount known from a drawing, not fitted: no observations, no residual, no stated
+    /// uncertainty (what a cell without a hand–eye calibration gives the GFS).
+    #[must_use]
+    pub fn from_drawing(tool0_from_camera: Isometry3<f64>) -> Self {
+        Self {
+            tool0_from_camera,
+            rms_residual_m: 0.0,
+            max_residual_m: 0.0,
+            translation_sigma_m: [0.0; 3],
+            rotation_sigma_rad: [0.0; 3],
+            observations: 0,
+            target_base_m: Vec::new(),
+        }
+    }
+}
+
 /// Serde for an isometry as `{"position_m": [..], "quaternion_wxyz": [..]}`.
 pub mod isometry_json {
     use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};

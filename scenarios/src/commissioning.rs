@@ -693,18 +693,7 @@ pub fn write_calibration_files(dir: &Path, cameras: &[CameraModel], hand_eye: &[
         let id = camera.camera_id.as_str();
         let (mount, source) = match hand_eye.get(i) {
             Some(h) => (h.calibration.clone(), "fitted"),
-            None => (
-                HandEyeCalibration {
-                    tool0_from_camera: camera.tool0_from_camera,
-                    rms_residual_m: 0.0,
-                    max_residual_m: 0.0,
-                    translation_sigma_m: [0.0; 3],
-                    rotation_sigma_rad: [0.0; 3],
-                    observations: 0,
-                    target_base_m: Vec::new(),
-                },
-                "drawing",
-            ),
+            None => (HandEyeCalibration::from_drawing(camera.tool0_from_camera), "drawing"),
         };
         write(format!("hand_eye_{id}.json"), Some(id), Calibration::HandEye(mount), serde_json::json!({ "mount": source }))?;
         if let Some(r) = &camera.reflectance {

@@ -692,7 +692,7 @@ fn score(
         let dir = out_dir.join(format!("scan_{}_{scan_index}", step.name()));
         for (k, view) in data.iter().enumerate() {
             let conditions = gfs::georef::ViewConditions { temperature_c: Some(view.temperature_c), exposure_us: Some(view.exposure_us) };
-            let path = dir.join(format!("view_{k:02}_{}", view.camera_id));
+            let path = dir.join(format!("view_{k:03}_{}", view.camera_id));
             gfs::scan::write_averaged(&path, &view.camera_id, &view.intrinsics, &view.pose, &conditions, &view.averaged)
                 .with_context(|| format!("writing the scan {}", path.display()))?;
         }

@@ -762,7 +762,7 @@ pub struct OutputSpec {
     /// run's `classifiers.models`.
     pub models: bool,
     /// Every scan's views as the cell's camera scan directories
-    /// (`scan_<step>_<k>/view_<nn>_<camera>/`: meta.json, pose.json and the averaged
+    /// (`scan_<step>_<k>/view_<nnn>_<camera>/`: meta.json, pose.json and the averaged
     /// depth, intensity and uncertainty, 3.7 MB a 640 × 480 view), for `gfs thickness --scan` and
     /// `gfs surface --scan` with the run's `calibration/` files and design exports.
     pub scans: bool,

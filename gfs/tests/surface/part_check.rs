@@ -68,15 +68,7 @@ fn write_scan(dir: &Path, x: f64, seed: u64) {
 /// The hand–eye file (identity) and a reflectance file that reads the intensity as the
 /// reflectance (all coefficients 0).
 fn write_calibrations(root: &Path) -> [PathBuf; 2] {
-    let hand_eye = HandEyeCalibration {
-        tool0_from_camera: Isometry3::identity(),
-        rms_residual_m: 0.0,
-        max_residual_m: 0.0,
-        translation_sigma_m: [0.0; 3],
-        rotation_sigma_rad: [0.0; 3],
-        observations: 0,
-        target_base_m: vec![],
-    };
+    let hand_eye = HandEyeCalibration::from_drawing(Isometry3::identity());
     let reflectance = ReflectanceCalibration {
         coefficients: [0.0; 6],
         exposure_exponent: 0.0,

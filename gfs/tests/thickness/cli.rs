@@ -36,15 +36,7 @@ fn write_scan(dir: &Path, station: &nalgebra::Isometry3<f64>, seed: u64) {
 }
 
 fn write_hand_eye(path: &Path) {
-    let cal = HandEyeCalibration {
-        tool0_from_camera: scene::tool0_from_camera(),
-        rms_residual_m: 0.0,
-        max_residual_m: 0.0,
-        translation_sigma_m: [0.0; 3],
-        rotation_sigma_rad: [0.0; 3],
-        observations: 0,
-        target_base_m: vec![],
-    };
+    let cal = HandEyeCalibration::from_drawing(scene::tool0_from_camera());
     CalibrationFile::new(Some("cam0"), Calibration::HandEye(cal), serde_json::Value::Null).write(path).expect("write");
 }
 
