@@ -35,6 +35,16 @@ pub fn ci_size() -> Vec<(&'static str, toml::Value)> {
     ]
 }
 
+/// The quickstart's loop at its smallest: [`ci_size`], a 0.30 m × 0.25 m panel, 6 manual
+/// samples, and only the production `steps` given (a prefix of I, II, III, IV).
+pub fn small_panel(steps: &[&str]) -> Vec<(&'static str, toml::Value)> {
+    let mut edits = ci_size();
+    edits.push(panel(0.3, 0.25));
+    edits.push(("classifiers.manual_samples", toml::Value::Integer(6)));
+    edits.push(("strategy.steps", toml::Value::Array(steps.iter().map(|&s| s.into()).collect())));
+    edits
+}
+
 /// A panel of `x` by `y` metres.
 pub fn panel(x: f64, y: f64) -> (&'static str, toml::Value) {
     ("mould.size_m", toml::Value::Array(vec![toml::Value::Float(x), toml::Value::Float(y)]))

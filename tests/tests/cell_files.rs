@@ -14,7 +14,7 @@ use gfs::model_file::SurfaceModel;
 use gfs::quality::QualityOptions;
 use gfs::steps::CheckedStep;
 use gfs::surface_map;
-use spraycell_tests::{ci_size, load, panel};
+use spraycell_tests::{load, small_panel};
 
 /// The entries of `dir`, sorted, with the extension `ext` if given.
 fn entries(dir: &Path, ext: Option<&str>) -> Vec<PathBuf> {
@@ -29,10 +29,7 @@ fn entries(dir: &Path, ext: Option<&str>) -> Vec<PathBuf> {
 
 #[test]
 fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks() {
-    let mut edits = ci_size();
-    edits.push(panel(0.3, 0.25));
-    edits.push(("classifiers.manual_samples", toml::Value::Integer(6)));
-    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into()])));
+    let mut edits = small_panel(&["I"]);
     edits.push(("outputs.scans", toml::Value::Boolean(true)));
     // Patches spoiled after step I, so that its map has undesired regions to reproduce.
     edits.push(("defects.steps", toml::Value::Array(vec!["I".into()])));

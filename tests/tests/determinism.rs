@@ -1,6 +1,6 @@
 //! The same scenario and seed give the same report, whatever the thread count.
 
-use spraycell_tests::{ci_size, load, panel, run};
+use spraycell_tests::{load, run, small_panel};
 
 /// The report without what is measured rather than simulated (wall times).
 fn deterministic_part(report: &scenarios::report::Report) -> serde_json::Value {
@@ -19,10 +19,7 @@ fn without_wall_times(value: &mut serde_json::Value) {
 
 #[test]
 fn same_seed_same_report_with_one_or_two_threads() {
-    let mut edits = ci_size();
-    edits.push(panel(0.3, 0.25));
-    edits.push(("classifiers.manual_samples", toml::Value::Integer(6)));
-    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into(), "II".into()])));
+    let edits = small_panel(&["I", "II"]);
     let scenario = load("quickstart", &edits);
     let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("a thread pool");
     let one = pool(1).install(|| run(&scenario));
@@ -52,10 +49,7 @@ fn without_classifier_source(report: &scenarios::report::Report) -> serde_json::
 
 #[test]
 fn the_classifiers_a_run_writes_reproduce_its_checks_when_another_run_loads_them() {
-    let mut edits = ci_size();
-    edits.push(panel(0.3, 0.25));
-    edits.push(("classifiers.manual_samples", toml::Value::Integer(6)));
-    edits.push(("strategy.steps", toml::Value::Array(vec!["I".into(), "II".into()])));
+    let edits = small_panel(&["I", "II"]);
     let scenario = load("quickstart", &edits);
     let dir = tempfile::tempdir().expect("a temporary directory");
     let trained = scenarios::runner::run_to_dir(&scenario, dir.path(), false, None).unwrap_or_else(|e| panic!("{e:#}"));

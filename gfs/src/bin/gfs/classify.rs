@@ -6,7 +6,7 @@ use clap::Args;
 use gfs::model_file::SurfaceModel;
 use gfs::quality::{QualityOptions, check_surface};
 
-use crate::scan_files::ScanFiles;
+use crate::scan_files;
 
 /// Arguments of `gfs classify`.
 #[derive(Args)]
@@ -38,15 +38,15 @@ pub struct ClassifyArgs {
 /// Runs `gfs classify`.
 pub fn run(args: ClassifyArgs) -> anyhow::Result<()> {
     let model = SurfaceModel::load(&args.model, None)?;
-    let files = ScanFiles::read(&args.depth, &args.reflectance, &args.meta)?;
+    let files = scan_files::read(&args.depth, &args.reflectance, &args.meta)?;
     if !(args.bilateral_sigma_px.is_finite() && args.bilateral_sigma_px > 0.0) {
         anyhow::bail!("--bilateral-sigma-px {} must be a positive number", args.bilateral_sigma_px);
     }
     let options = QualityOptions { footprint_m2: args.footprint_mm2 * 1e-6, bilateral_sigma_px: args.bilateral_sigma_px, ..QualityOptions::default() };
-    let map = check_surface(&model, &files.scan(), &options)?;
+    let map = check_surface(&model, &files.as_scan(), &options)?;
     let cloud = match files.world_from_camera {
-        Some(t) => files.cloud.transformed(&t),
-        None => files.cloud.clone(),
+        Some(t) => files.cloud_in_camera.transformed(&t),
+        None => files.cloud_in_camera.clone(),
     };
     let summary = serde_json::json!({
         "step": model.step,

@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use gfs::features::cloud::{cloud_areal_features, write_csv};
 use gfs::features::{Method, compute_features};
 
-use crate::scan_files::{ScanFiles, parse_length_m};
+use crate::scan_files::{self, parse_length_m};
 
 /// Arguments of `gfs features`.
 #[derive(Args)]
@@ -67,8 +67,8 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
     let (Some(depth), Some(reflectance), Some(meta)) = (&args.depth, &args.reflectance, &args.meta) else {
         bail!("give either --depth, --reflectance and --meta, or --cloud");
     };
-    let files = ScanFiles::read(depth, reflectance, meta)?;
-    let image = compute_features(&files.scan(), &[args.radius], method)?.remove(0);
+    let files = scan_files::read(depth, reflectance, meta)?;
+    let image = compute_features(&files.as_scan(), &[args.radius], method)?.remove(0);
     gfs::io::npy::write_f32_3d(&args.out, image.height, image.width, image.channels(), &image.data)?;
     let names = serde_json::json!({
         "features": image.names,

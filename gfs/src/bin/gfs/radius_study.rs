@@ -13,7 +13,7 @@ use gfs::radius_study::{LabelledScan, RadiusStudyOptions, radius_study};
 use gfs::steps::CheckedStep;
 use gfs::training::TrainingOptions;
 
-use crate::scan_files::{ScanFiles, parse_length_m, read_labels, scans_and_labels};
+use crate::scan_files::{self, parse_length_m, read_labels, scans_and_labels};
 
 /// Arguments of `gfs radius-study`.
 #[derive(Args)]
@@ -53,9 +53,9 @@ pub fn run(args: RadiusStudyArgs) -> anyhow::Result<()> {
         None => study_radii_m(),
         Some(text) => text.split(',').filter(|s| !s.trim().is_empty()).map(parse_length_m).collect::<Result<Vec<_>, _>>().map_err(anyhow::Error::msg).context("--radii")?,
     };
-    let files: Vec<ScanFiles> = images.iter().map(|dir| ScanFiles::read_dir(dir)).collect::<anyhow::Result<_>>()?;
+    let files: Vec<gfs::features::SurfaceScanBuf> = images.iter().map(|dir| scan_files::read_dir(dir)).collect::<anyhow::Result<_>>()?;
     let label_images = labels.iter().map(|p| read_labels(p)).collect::<anyhow::Result<Vec<_>>>()?;
-    let scans: Vec<LabelledScan> = files.iter().zip(&label_images).map(|(f, l)| LabelledScan { scan: f.scan(), labels: l }).collect();
+    let scans: Vec<LabelledScan> = files.iter().zip(&label_images).map(|(f, l)| LabelledScan { scan: f.as_scan(), labels: l }).collect();
     let method = if args.method == "exact" { Method::Exact } else { Method::Fast };
     let options = RadiusStudyOptions {
         radii_m,

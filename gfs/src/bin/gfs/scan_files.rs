@@ -10,46 +10,28 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use gfs::camera::Intrinsics;
 use gfs::cloud::OrganizedCloud;
+use gfs::features::SurfaceScanBuf;
 use gfs::image::Image;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
-/// A scan read from files.
-pub struct ScanFiles {
-    pub cloud: OrganizedCloud,
-    pub reflectance: Image<f32>,
-    pub intrinsics: Intrinsics,
-    pub world_from_camera: Option<Isometry3<f64>>,
+/// Reads a scan from its three files.
+pub fn read(depth: &Path, reflectance: &Path, meta: &Path) -> anyhow::Result<SurfaceScanBuf> {
+    let depth_image: Image<f32> = gfs::io::npy::read_image(depth)?;
+    let reflectance: Image<f32> = gfs::io::npy::read_image(reflectance)?;
+    let intrinsics = Intrinsics::from_json_file(meta)?;
+    let cloud = OrganizedCloud::from_depth(&depth_image, &intrinsics).with_context(|| format!("depth {}", depth.display()))?;
+    let text = std::fs::read_to_string(meta).with_context(|| format!("cannot read {}", meta.display()))?;
+    let value: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", meta.display()))?;
+    let world_from_camera = match value.get("pose") {
+        None => None,
+        Some(pose) => Some(parse_pose(pose).with_context(|| format!("key \"pose\" of {}", meta.display()))?),
+    };
+    Ok(SurfaceScanBuf { cloud_in_camera: cloud, reflectance, intrinsics, world_from_camera })
 }
 
-impl ScanFiles {
-    pub fn read(depth: &Path, reflectance: &Path, meta: &Path) -> anyhow::Result<Self> {
-        let depth_image: Image<f32> = gfs::io::npy::read_image(depth)?;
-        let reflectance: Image<f32> = gfs::io::npy::read_image(reflectance)?;
-        let intrinsics = Intrinsics::from_json_file(meta)?;
-        let cloud = OrganizedCloud::from_depth(&depth_image, &intrinsics).with_context(|| format!("depth {}", depth.display()))?;
-        let text = std::fs::read_to_string(meta).with_context(|| format!("cannot read {}", meta.display()))?;
-        let value: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", meta.display()))?;
-        let world_from_camera = match value.get("pose") {
-            None => None,
-            Some(pose) => Some(parse_pose(pose).with_context(|| format!("key \"pose\" of {}", meta.display()))?),
-        };
-        Ok(Self { cloud, reflectance, intrinsics, world_from_camera })
-    }
-
-    /// Reads the scan directory `dir` (`depth.npy`, `reflectance.npy`, `meta.json`).
-    pub fn read_dir(dir: &Path) -> anyhow::Result<Self> {
-        Self::read(&dir.join("depth.npy"), &dir.join("reflectance.npy"), &dir.join("meta.json"))
-            .with_context(|| format!("scan directory {}", dir.display()))
-    }
-
-    pub fn scan(&self) -> gfs::features::SurfaceScan<'_> {
-        gfs::features::SurfaceScan {
-            cloud_in_camera: &self.cloud,
-            reflectance: &self.reflectance,
-            intrinsics: &self.intrinsics,
-            world_from_camera: self.world_from_camera,
-        }
-    }
+/// Reads the scan directory `dir` (`depth.npy`, `reflectance.npy`, `meta.json`).
+pub fn read_dir(dir: &Path) -> anyhow::Result<SurfaceScanBuf> {
+    read(&dir.join("depth.npy"), &dir.join("reflectance.npy"), &dir.join("meta.json")).with_context(|| format!("scan directory {}", dir.display()))
 }
 
 fn parse_pose(pose: &serde_json::Value) -> anyhow::Result<Isometry3<f64>> {

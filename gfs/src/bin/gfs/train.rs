@@ -9,7 +9,7 @@ use gfs::quality::{QualityOptions, held_out_confusion};
 use gfs::steps::CheckedStep;
 use gfs::training::{LabelledImage, TrainingOptions, train_surface_model};
 
-use crate::scan_files::{ScanFiles, parse_length_m, read_labels, scans_and_labels};
+use crate::scan_files::{self, parse_length_m, read_labels, scans_and_labels};
 
 /// Arguments of `gfs train`.
 #[derive(Args)]
@@ -48,8 +48,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     let mut features = Vec::new();
     let mut label_images = Vec::new();
     for (dir, label_path) in images.iter().zip(&labels) {
-        let files = ScanFiles::read_dir(dir)?;
-        features.push(compute_features(&files.scan(), &[args.radius], Method::Fast).with_context(|| format!("features of {}", dir.display()))?.remove(0));
+        let files = scan_files::read_dir(dir)?;
+        features.push(compute_features(&files.as_scan(), &[args.radius], Method::Fast).with_context(|| format!("features of {}", dir.display()))?.remove(0));
         label_images.push(read_labels(label_path)?);
     }
     let labelled: Vec<LabelledImage> = features.iter().zip(&label_images).map(|(f, l)| LabelledImage { features: f, labels: l }).collect();
