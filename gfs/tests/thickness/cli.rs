@@ -126,6 +126,35 @@ fn fails(s: &Setup, scans: &[PathBuf], design: &Path, needle: &str) {
 }
 
 #[test]
+fn the_corrections_use_the_nozzle_limits_the_flags_give() {
+    let s = setup();
+    let setting = |extra: &[&str]| {
+        let out = s.root.join(format!("out{}", extra.len()));
+        let mut cmd = gfs();
+        cmd.arg("thickness").arg("--scan").args(&s.scans).arg("--design").arg(s.root.join("design.obj"));
+        cmd.args(["--low", "-2", "--high", "3", "--min-area-mm2", "2000", "--cell-mm", "4", "--out"]).arg(&out);
+        cmd.arg("--calibration").arg(s.root.join("hand_eye.json")).args(extra);
+        let result = cmd.output().expect("run gfs");
+        assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+        let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+        let spray = summary["actions"].as_array().expect("actions").iter().find(|a| a["action"] == "spray_more").expect("a correction").clone();
+        (spray["setting"]["standoff_m"].as_f64().expect("stand-off"), spray["setting"]["line_spacing_m"].as_f64().expect("spacing"))
+    };
+    // The defaults: the nominal 0.3 m, lines 80 mm apart; the flags: the cell's own.
+    assert_eq!(setting(&[]), (0.3, 0.08));
+    assert_eq!(setting(&["--nozzle-standoff-mm", "400", "--line-spacing-mm", "60"]), (0.4, 0.06));
+    // Limits that no nozzle has are an error naming the flags.
+    let out = s.root.join("refused");
+    let mut cmd = gfs();
+    cmd.arg("thickness").arg("--scan").args(&s.scans).arg("--design").arg(s.root.join("design.obj"));
+    cmd.args(["--low", "-2", "--high", "3", "--nozzle-standoff-mm", "900", "--out"]).arg(&out).arg("--calibration").arg(s.root.join("hand_eye.json"));
+    let result = cmd.output().expect("run gfs");
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(!result.status.success() && stderr.contains("--nozzle-standoff-mm 900"), "{stderr}");
+    assert!(!out.exists());
+}
+
+#[test]
 fn bad_input_fails_with_a_clear_message_and_writes_nothing() {
     let s = setup();
     let design = s.root.join("design.obj");

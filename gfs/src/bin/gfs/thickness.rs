@@ -63,6 +63,15 @@ pub struct Args {
     /// layer mode).
     #[arg(long, allow_negative_numbers = true)]
     target_mm: Option<f64>,
+    /// Preferred stand-off of a correction's passes, mm (the nozzle's nominal one).
+    #[arg(long, default_value_t = NozzleLimits::default().standoff_nominal_m * 1e3)]
+    nozzle_standoff_mm: f64,
+    /// Fastest traverse speed of a correction's passes, mm/s.
+    #[arg(long, default_value_t = NozzleLimits::default().speed_max_m_per_s * 1e3)]
+    nozzle_max_speed_mm_s: f64,
+    /// Line spacing of a correction's raster, mm.
+    #[arg(long, default_value_t = NozzleLimits::default().line_spacing_m * 1e3)]
+    line_spacing_mm: f64,
     /// Raw-frame samples below this confidence are invalid.
     #[arg(long, default_value_t = 1)]
     min_confidence: u16,
@@ -84,8 +93,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         target_m: args.target_mm.map(|t| t * 1e-3),
         min_region_area_m2: args.min_area_mm2 * 1e-6,
         correction_reach_m: args.correction_reach_mm * 1e-3,
-        nozzle: NozzleLimits::default(),
+        nozzle: NozzleLimits {
+            standoff_nominal_m: args.nozzle_standoff_mm * 1e-3,
+            speed_max_m_per_s: args.nozzle_max_speed_mm_s * 1e-3,
+            line_spacing_m: args.line_spacing_mm * 1e-3,
+            ..NozzleLimits::default()
+        },
     };
+    config.nozzle.validate().with_context(|| {
+        format!(
+            "the nozzle limits (--nozzle-standoff-mm {}, --nozzle-max-speed-mm-s {}, --line-spacing-mm {})",
+            args.nozzle_standoff_mm, args.nozzle_max_speed_mm_s, args.line_spacing_mm
+        )
+    })?;
     let fusion_config = FusionConfig {
         wet: args.wet,
         wet_min_incidence_rad: args.wet_cone_deg.to_radians(),
