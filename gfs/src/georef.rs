@@ -85,12 +85,14 @@ pub enum GeorefError {
         camera_id: String,
     },
     /// The view's points or reflectance are not organized like its camera's image.
-    #[error("view of camera {camera_id} has {points} points (or reflectance values), not the {expected:?} (width, height) of its image")]
+    #[error("view of camera {camera_id} has {points} points and {reflectance} reflectance values, not the {expected:?} (width, height) of its image")]
     NotOrganized {
         /// Camera.
         camera_id: String,
         /// Points in the view.
         points: usize,
+        /// Reflectance values in the view.
+        reflectance: usize,
         /// The camera's image size.
         expected: (usize, usize),
     },
@@ -253,7 +255,7 @@ impl GeoView {
         let reflectance = self.reflectance.as_ref().ok_or_else(|| GeorefError::NoReflectance { camera_id: self.camera_id.clone() })?;
         let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
         if self.points_base.len() != w * h || reflectance.len() != w * h {
-            return Err(GeorefError::NotOrganized { camera_id: self.camera_id.clone(), points: self.points_base.len(), expected: (w, h) });
+            return Err(GeorefError::NotOrganized { camera_id: self.camera_id.clone(), points: self.points_base.len(), reflectance: reflectance.len(), expected: (w, h) });
         }
         let camera_from_base = camera.base_from_camera.inverse().cast::<f32>();
         let cloud = OrganizedCloud { width: w, height: h, points: self.points_base.iter().map(|p| camera_from_base * p).collect() };

@@ -402,12 +402,14 @@ fn commission(
         }
         timing.training_wall_s = lap();
         let models = commissioning::models(&outcomes);
+        if scenario.outputs.models {
+            let dir = out_dir.join("models");
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
         for (step, model) in &models {
             let file = if scenario.outputs.models {
                 let name = format!("models/classifier_{}.json", step.name());
-                let path = out_dir.join(&name);
-                std::fs::create_dir_all(out_dir.join("models")).with_context(|| format!("creating {}", out_dir.join("models").display()))?;
-                model.save(&path).with_context(|| format!("writing the step {} classifier", step.name()))?;
+                model.save(&out_dir.join(&name)).with_context(|| format!("writing the step {} classifier", step.name()))?;
                 Some(name)
             } else {
                 None
