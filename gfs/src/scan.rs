@@ -7,9 +7,10 @@
 //! scan_dir/
 //!   meta.json        camera metadata (ARCHITECTURE.md): width, height, fx, fy, cx, cy,
 //!                    distortion, depth_scale_m_per_count, depth_offset_m, exposure_us, ...
-//!                    optional "camera_id" (matches the calibration files) and
+//!                    optional "camera_id" (matches the calibration files),
 //!                    "temperature_c" (sensor temperature, for a depth compensation
-//!                    with a temperature term)
+//!                    with a temperature term) and "modulation_mhz" (the operating
+//!                    mode's modulation frequencies, for the multipath correction)
 //!   pose.json        reported base_from_tool0: {"position_mm": [..], "quaternion_wxyz": [..]}
 //!   and one of, in this order of precedence:
 //!   frame_00_depth_c16.npy|png, frame_00_intensity.npy|png, frame_00_confidence.npy|png,
@@ -39,6 +40,7 @@ use crate::frame::{FrameError, RawFrame};
 use crate::georef::{self, CameraModel, GeoView, GeorefError, ViewConditions};
 use crate::image::Image;
 use crate::io::{self, IoError};
+use crate::multipath::MultipathCorrection;
 use crate::pose::{ControllerPose, PoseError};
 
 /// Uncertainty assumed for a depth image without one, metres: the single-frame noise of a
@@ -114,6 +116,7 @@ struct MetaExtras {
     exposure_us: Option<f64>,
     depth_scale_m_per_count: Option<f64>,
     depth_offset_m: Option<f64>,
+    modulation_mhz: Option<Vec<f64>>,
 }
 
 /// The depth data of a camera scan.
@@ -139,6 +142,9 @@ pub struct CameraScan {
     pub pose: Option<ControllerPose>,
     /// Temperature and exposure from `meta.json`.
     pub conditions: ViewConditions,
+    /// The operating mode's modulation frequencies, Hz, from `meta.json`'s
+    /// `modulation_mhz`, if given (the multipath correction needs them).
+    pub modulation_hz: Option<Vec<f64>>,
     /// The depth data.
     pub data: ScanData,
 }
@@ -210,8 +216,9 @@ impl CameraScan {
 pub const AVERAGED_SCAN_FILES: [&str; 5] = ["meta.json", "pose.json", "depth.npy", "intensity.npy", "depth_sigma.npy"];
 
 /// Writes one camera's averaged acquisition at one pose as a camera scan directory that
-/// [`Scan::load`] reads back as it was: `meta.json` (the intrinsics, `camera_id` and the
-/// `conditions`), `pose.json` (the reported flange pose), `depth.npy`, `intensity.npy` and
+/// [`Scan::load`] reads back as it was: `meta.json` (the intrinsics, `camera_id`, the
+/// `conditions` and, unless empty, the modulation frequencies `modulation_hz` as
+/// `modulation_mhz`), `pose.json` (the reported flange pose), `depth.npy`, `intensity.npy` and
 /// `depth_sigma.npy`, all five together or none ([`io::write_together`]). The averaged
 /// frame's per-pixel sample counts and confidences are not kept: georeferencing does not
 /// read them.
@@ -221,6 +228,7 @@ pub fn write_averaged(
     intrinsics: &Intrinsics,
     pose: &ControllerPose,
     conditions: &ViewConditions,
+    modulation_hz: &[f64],
     frame: &AveragedFrame,
 ) -> Result<(), ScanError> {
     let mut meta = serde_json::to_value(intrinsics).map_err(|e| IoError::format(dir.join("meta.json"), e.to_string()))?;
@@ -230,6 +238,9 @@ pub fn write_averaged(
     }
     if let Some(e) = conditions.exposure_us {
         meta["exposure_us"] = e.into();
+    }
+    if !modulation_hz.is_empty() {
+        meta["modulation_mhz"] = modulation_hz.iter().map(|f| f / 1e6).collect::<Vec<f64>>().into();
     }
     let meta = serde_json::to_string_pretty(&meta).map_err(|e| IoError::format(dir.join("meta.json"), e.to_string()))?;
     let pose = serde_json::to_string_pretty(pose).map_err(|e| IoError::format(dir.join("pose.json"), e.to_string()))?;
@@ -244,32 +255,61 @@ pub fn write_averaged(
     Ok(())
 }
 
+/// How [`load_views`] turns scans into views.
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    /// How raw frames are averaged.
+    pub acquisition: AcquisitionConfig,
+    /// Correct each camera scan's one-bounce multipath ([`crate::multipath`]) with the
+    /// modulation frequencies in its `meta.json`; the scan's camera needs a reflectance
+    /// calibration. A georeferenced cloud cannot be corrected and is refused.
+    pub multipath_correction: bool,
+}
+
 /// Loads scans and georeferences them with the cameras' calibrations: camera scans get
 /// their camera model from `calibrations` (by `camera_id`, or the only hand–eye camera),
 /// PLY clouds are used as they are.
-pub fn load_views(
-    paths: &[PathBuf],
-    calibrations: &CalibrationSet,
-    acquisition: &AcquisitionConfig,
-) -> Result<Vec<GeoView>, ScanError> {
-    let mut models: Vec<CameraModel> = Vec::new();
+pub fn load_views(paths: &[PathBuf], calibrations: &CalibrationSet, options: &LoadOptions) -> Result<Vec<GeoView>, ScanError> {
+    let mut models: Vec<(CameraModel, Option<Vec<f64>>)> = Vec::new();
     let mut views = Vec::with_capacity(paths.len());
     for path in paths {
         match Scan::load(path)? {
+            Scan::Cloud(_) if options.multipath_correction => {
+                return Err(ScanError::Layout {
+                    path: path.clone(),
+                    message: "is a georeferenced cloud: the multipath correction needs a camera scan (its image and modulation frequencies)".into(),
+                });
+            }
             Scan::Cloud(view) => views.push(*view),
             Scan::Camera(scan) => {
                 let context = format!("scan {}", path.display());
                 let calibration = |cause| ScanError::Calibration { path: path.clone(), cause };
                 let id = calibrations.resolve_camera(scan.camera_id.as_deref(), &context).map_err(calibration)?;
-                let cached = models.iter().position(|m| m.camera_id == id && m.intrinsics == scan.intrinsics);
+                let modulation = match (&scan.modulation_hz, options.multipath_correction) {
+                    (_, false) => None,
+                    (Some(frequencies), true) => Some(frequencies.clone()),
+                    (None, true) => {
+                        return Err(ScanError::Layout {
+                            path: path.clone(),
+                            message: "meta.json has no modulation_mhz: the multipath correction needs the camera's modulation frequencies".into(),
+                        });
+                    }
+                };
+                let cached = models.iter().position(|(m, f)| m.camera_id == id && m.intrinsics == scan.intrinsics && *f == modulation);
                 let index = match cached {
                     Some(i) => i,
                     None => {
-                        models.push(calibrations.camera_model(&id, scan.intrinsics).map_err(calibration)?);
+                        let mut model = calibrations.camera_model(&id, scan.intrinsics).map_err(calibration)?;
+                        if let Some(frequencies) = &modulation {
+                            model = model
+                                .with_multipath_correction(MultipathCorrection::new(frequencies.clone()))
+                                .map_err(|cause| ScanError::Georef { path: path.clone(), cause })?;
+                        }
+                        models.push((model, modulation));
                         models.len() - 1
                     }
                 };
-                views.push(scan.georeference(&models[index], acquisition)?);
+                views.push(scan.georeference(&models[index].0, &options.acquisition)?);
             }
         }
     }
@@ -373,6 +413,7 @@ fn load_camera(dir: &Path) -> Result<CameraScan, ScanError> {
         intrinsics,
         pose,
         conditions: ViewConditions { temperature_c: extras.temperature_c, exposure_us: extras.exposure_us },
+        modulation_hz: extras.modulation_mhz.map(|f| f.iter().map(|mhz| mhz * 1e6).collect()),
         data,
     })
 }
@@ -441,10 +482,11 @@ mod tests {
         let conditions = ViewConditions { temperature_c: Some(31.5), exposure_us: Some(250.0) };
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("scan");
-        write_averaged(&path, "cam2", &intrinsics, &pose, &conditions, &frame).expect("writes");
+        write_averaged(&path, "cam2", &intrinsics, &pose, &conditions, &[120e6, 90e6], &frame).expect("writes");
         let Scan::Camera(scan) = Scan::load(&path).expect("reads") else { panic!("a camera scan") };
         assert_eq!((scan.camera_id.as_deref(), scan.intrinsics, scan.pose), (Some("cam2"), intrinsics, Some(pose)));
         assert_eq!((scan.conditions.temperature_c, scan.conditions.exposure_us), (Some(31.5), Some(250.0)));
+        assert_eq!(scan.modulation_hz, Some(vec![120e6, 90e6]));
         let ScanData::Averaged(back) = &scan.data else { panic!("an averaged scan") };
         let bits = |i: &Image<f32>| i.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&back.depth_m), bits(&frame.depth_m));

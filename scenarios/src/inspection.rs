@@ -43,6 +43,8 @@ pub struct CellData {
     pub pose: ControllerPose,
     /// The sensor temperature the camera reports, °C.
     pub temperature_c: f64,
+    /// The modulation frequencies of the operating mode the camera reports, Hz.
+    pub modulation_hz: Vec<f64>,
 }
 
 /// Converts one simulated shot into what a real cell would deliver: frames, reported
@@ -83,6 +85,7 @@ pub fn cell_data(shot: Shot, camera_id: &str) -> Result<CellData> {
         exposure_us: meta.exposure_us,
         pose: ControllerPose::from_isometry(&reported_base_from_tool0),
         temperature_c: sensor_temperature_c,
+        modulation_hz: meta.modulation_mhz.iter().map(|mhz| mhz * 1e6).collect(),
     })
 }
 
@@ -103,6 +106,8 @@ pub struct AveragedView {
     pub pose: ControllerPose,
     /// The sensor temperature the camera reports, °C.
     pub temperature_c: f64,
+    /// The modulation frequencies of the operating mode the camera reports, Hz.
+    pub modulation_hz: Vec<f64>,
 }
 
 impl AveragedView {
@@ -199,6 +204,7 @@ impl GfsStation {
             exposure_us: data.exposure_us,
             pose: data.pose,
             temperature_c: data.temperature_c,
+            modulation_hz: data.modulation_hz,
         })
     }
 

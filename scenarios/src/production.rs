@@ -695,7 +695,7 @@ fn score(
         for (k, view) in data.iter().enumerate() {
             let conditions = gfs::georef::ViewConditions { temperature_c: Some(view.temperature_c), exposure_us: Some(view.exposure_us) };
             let path = dir.join(format!("view_{k:03}_{}", view.camera_id));
-            gfs::scan::write_averaged(&path, &view.camera_id, &view.intrinsics, &view.pose, &conditions, &view.averaged)
+            gfs::scan::write_averaged(&path, &view.camera_id, &view.intrinsics, &view.pose, &conditions, &view.modulation_hz, &view.averaged)
                 .with_context(|| format!("writing the scan {}", path.display()))?;
         }
     }

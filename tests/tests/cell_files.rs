@@ -5,13 +5,13 @@
 
 use std::path::{Path, PathBuf};
 
-use gfs::acquisition::AcquisitionConfig;
 use gfs::calibration_file::CalibrationSet;
 use gfs::design::DesignMesh;
 use gfs::design_grid::DesignGrid;
 use gfs::fusion::{self, FusionConfig};
 use gfs::model_file::SurfaceModel;
 use gfs::quality::QualityOptions;
+use gfs::scan::LoadOptions;
 use gfs::steps::CheckedStep;
 use gfs::surface_map;
 use spraycell_tests::{load, small_panel};
@@ -29,8 +29,23 @@ fn entries(dir: &Path, ext: Option<&str>) -> Vec<PathBuf> {
 
 #[test]
 fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks() {
+    reproduce_from_files(false);
+}
+
+/// The same with the GFS's multipath correction: the scans carry the modulation
+/// frequencies it needs (meta.json's `modulation_mhz`), and `gfs thickness
+/// --multipath-correction` corrects them as the run did.
+#[test]
+fn the_files_of_a_run_with_the_multipath_correction_reproduce_its_checks_with_the_correction() {
+    reproduce_from_files(true);
+}
+
+/// Runs a reduced quickstart with `multipath_correction` as given, then redoes its step I
+/// checks from its files alone.
+fn reproduce_from_files(multipath_correction: bool) {
     let mut edits = small_panel(&["I"]);
     edits.push(("outputs.scans", toml::Value::Boolean(true)));
+    edits.push(("gfs.multipath_correction", toml::Value::Boolean(multipath_correction)));
     // Patches spoiled after step I, so that its map has undesired regions to reproduce.
     edits.push(("defects.steps", toml::Value::Array(vec!["I".into()])));
     let scenario = load("quickstart", &edits);
@@ -43,7 +58,7 @@ fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks(
     let scans = entries(&out.join("scan_I_0"), None);
     assert!(!scans.is_empty() && scans.len().is_multiple_of(4), "the four cameras' views: {scans:?}");
     let calibrations = CalibrationSet::read(&entries(&out.join("calibration"), Some("json"))).expect("calibration files");
-    let views = gfs::scan::load_views(&scans, &calibrations, &AcquisitionConfig::default()).expect("the scans");
+    let views = gfs::scan::load_views(&scans, &calibrations, &LoadOptions { multipath_correction, ..LoadOptions::default() }).expect("the scans");
     let design = DesignMesh::from_file(&out.join("design_gfrc.stl")).expect("the design export");
     let grid = DesignGrid::new(&design, scenario.design.check_cell_m).expect("a grid");
 
@@ -55,6 +70,13 @@ fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks(
     let files_mm: Vec<u32> = (0..grid.len()).filter(|&i| grid.is_on_design(i)).map(|i| (fused.deviation_m[i] * 1e3).to_bits()).collect();
     assert!(fused.stats.accepted > 0);
     assert!(run_mm == files_mm, "the fused deviations differ from the run's in {} of {} cells", run_mm.iter().zip(&files_mm).filter(|(a, b)| a != b).count(), run_mm.len());
+    if multipath_correction {
+        // Not vacuous: without the correction the same files fuse to another map.
+        let uncorrected = gfs::scan::load_views(&scans, &calibrations, &LoadOptions::default()).expect("the scans");
+        let plain = fusion::fuse(&grid, &uncorrected, &wet).expect("fuses");
+        let differ = (0..grid.len()).filter(|&i| grid.is_on_design(i) && plain.deviation_m[i].to_bits() != fused.deviation_m[i].to_bits()).count();
+        assert!(differ > 0, "the correction changed no cell");
+    }
 
     // Surface: the run's step I model on the same views gives the run's map, file for file.
     let model = SurfaceModel::load(&out.join("models/classifier_I.json"), Some(CheckedStep::I)).expect("the run's model");

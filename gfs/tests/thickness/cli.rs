@@ -8,6 +8,7 @@ use gfs::calibration_file::{Calibration, CalibrationFile};
 use gfs::hand_eye::HandEyeCalibration;
 use gfs::io;
 use gfs::pose::ControllerPose;
+use gfs::reflectance::ReflectanceCalibration;
 
 use crate::scene::{self, Render};
 
@@ -152,6 +153,65 @@ fn the_corrections_use_the_nozzle_limits_the_flags_give() {
     let stderr = String::from_utf8_lossy(&result.stderr);
     assert!(!result.status.success() && stderr.contains("--nozzle-standoff-mm 900"), "{stderr}");
     assert!(!out.exists());
+}
+
+#[test]
+fn the_multipath_correction_takes_each_scans_modulation_frequencies_and_needs_the_reflectance() {
+    let s = setup();
+    let reflectance = s.root.join("reflectance.json");
+    // A unit calibration: the reflectance is the intensity (all coefficients 0).
+    let unit = ReflectanceCalibration { coefficients: [0.0; 6], exposure_exponent: 0.0, fitted_range_m: (0.3, 0.7), fitted_max_incidence_rad: 1.0, rms_log_residual: 0.0, samples: 0 };
+    CalibrationFile::new(Some("cam0"), Calibration::Reflectance(unit), serde_json::Value::Null).write(&reflectance).expect("write");
+    let run = |scans: &[PathBuf], calibrations: &[PathBuf], extra: &[&str], out: &Path| {
+        let mut cmd = gfs();
+        cmd.arg("thickness").arg("--scan").args(scans).arg("--design").arg(s.root.join("design.obj"));
+        cmd.args(["--low", "-2", "--high", "3", "--min-area-mm2", "2000", "--cell-mm", "4", "--out"]).arg(out);
+        cmd.arg("--calibration").args(calibrations).args(extra);
+        cmd.output().expect("run gfs")
+    };
+    let both = [s.root.join("hand_eye.json"), reflectance];
+    let deviation = |out: &Path| io::ply::read(&out.join("thickness.ply")).expect("ply").scalar("deviation_mm").expect("field").to_vec();
+    let plain = s.root.join("plain");
+    let corrected = s.root.join("corrected");
+    for (out, extra) in [(&plain, &[][..]), (&corrected, &["--multipath-correction"][..])] {
+        let result = run(&s.scans, &both, extra, out);
+        assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    }
+    // The scene is a plane with a 4 mm step down into a disc and a 5 mm step up onto
+    // another: the correction moves its points by hundredths of a millimetre (a few cells
+    // at the steps' edges change side) and the disc keeps its deficit.
+    let (a, b) = (deviation(&plain), deviation(&corrected));
+    let mut moved: Vec<f32> = a.iter().zip(&b).filter(|(x, y)| x.is_finite() && y.is_finite() && x != y).map(|(x, y)| (x - y).abs()).collect();
+    assert!(!moved.is_empty(), "the correction changed nothing");
+    moved.sort_by(f32::total_cmp);
+    let median = moved[moved.len() / 2];
+    assert!(median < 0.1, "the median cell moved by {median} mm");
+    let disc: Vec<f64> = io::ply::read(&corrected.join("thickness.ply"))
+        .expect("ply")
+        .points
+        .iter()
+        .zip(&b)
+        .filter(|(p, d)| d.is_finite() && ((p.x - 1.2).powi(2) + (p.y - 0.1).powi(2)).sqrt() < 0.06)
+        .map(|(_, d)| f64::from(*d))
+        .collect();
+    let mean = disc.iter().sum::<f64>() / disc.len() as f64;
+    assert!((mean + 4.0).abs() < 0.3, "mean deficit {mean} mm with the correction");
+    // Without the reflectance calibration, or without the scan's modulation frequencies, it
+    // is refused naming the scan, and nothing is written.
+    let refused = |scans: &[PathBuf], calibrations: &[PathBuf], needle: &str| {
+        let out = s.root.join("refused");
+        let result = run(scans, calibrations, &["--multipath-correction"], &out);
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert!(!result.status.success() && stderr.contains(needle), "{stderr}");
+        assert!(!out.exists(), "{} was written", out.display());
+    };
+    refused(&s.scans[..1], &both[..1], "needs the camera's reflectance calibration");
+    let bare = s.root.join("no_modulation");
+    write_scan(&bare, &scene::stations()[0], 1);
+    let mut meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(bare.join("meta.json")).expect("read")).expect("json");
+    meta.as_object_mut().expect("an object").remove("modulation_mhz");
+    std::fs::write(bare.join("meta.json"), meta.to_string()).expect("write");
+    refused(&[bare], &both, "meta.json has no modulation_mhz");
 }
 
 #[test]

@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use gfs::acquisition::AcquisitionConfig;
 use gfs::calibration_file::CalibrationSet;
 use gfs::design::DesignMesh;
 use gfs::design_grid::DesignGrid;
@@ -52,9 +51,8 @@ pub struct Args {
     /// Half-angle of the cone around the normal in which wet pixels are left out, degrees.
     #[arg(long, default_value_t = 10.0)]
     wet_cone_deg: f64,
-    /// Raw-frame samples below this confidence are invalid.
-    #[arg(long, default_value_t = 1)]
-    min_confidence: u16,
+    #[command(flatten)]
+    views: crate::views::ViewArgs,
 }
 
 /// Runs `gfs surface`.
@@ -73,12 +71,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         wet_min_incidence_rad: args.wet.then(|| args.wet_cone_deg.to_radians()),
         ..QualityOptions::default()
     };
-    let acquisition = AcquisitionConfig { min_confidence: args.min_confidence, ..AcquisitionConfig::default() };
+    let loading = args.views.options();
     let model = SurfaceModel::load(&args.model, None)?;
     let calibrations = CalibrationSet::read(&args.calibration)?;
     let design = DesignMesh::from_file(&args.design)?;
     let grid = DesignGrid::new(&design, args.cell_mm * 1e-3).with_context(|| format!("design {}", args.design.display()))?;
-    let views = scan::load_views(&args.scan, &calibrations, &acquisition)?;
+    let views = scan::load_views(&args.scan, &calibrations, &loading)?;
     let check = surface_map::check_part(&grid, &model, &views, &options).map_err(|err| {
         // The library names a view by its index; the user gave it as a path.
         let context = match &err {

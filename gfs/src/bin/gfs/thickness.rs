@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use gfs::acquisition::AcquisitionConfig;
 use gfs::calibration_file::CalibrationSet;
 use gfs::deposition::NozzleLimits;
 use gfs::design::DesignMesh;
@@ -72,9 +71,8 @@ pub struct Args {
     /// Line spacing of a correction's raster, mm.
     #[arg(long, default_value_t = NozzleLimits::default().line_spacing_m * 1e3)]
     line_spacing_mm: f64,
-    /// Raw-frame samples below this confidence are invalid.
-    #[arg(long, default_value_t = 1)]
-    min_confidence: u16,
+    #[command(flatten)]
+    views: crate::views::ViewArgs,
 }
 
 /// Runs `gfs thickness`.
@@ -112,11 +110,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         max_incidence_rad: args.max_incidence_deg.to_radians(),
         ..FusionConfig::default()
     };
-    let acquisition = AcquisitionConfig { min_confidence: args.min_confidence, ..AcquisitionConfig::default() };
+    let loading = args.views.options();
     let calibrations = CalibrationSet::read(&args.calibration)?;
     let design = DesignMesh::from_file(&args.design)?;
     let grid = DesignGrid::new(&design, args.cell_mm * 1e-3).with_context(|| format!("design {}", args.design.display()))?;
-    let views = scan::load_views(&args.scan, &calibrations, &acquisition)?;
+    let views = scan::load_views(&args.scan, &calibrations, &loading)?;
     // The library's errors name its SI parameters; these name the flags they came from.
     let fusing = || format!("fusing the scans (--wet-cone-deg {}, --max-incidence-deg {})", args.wet_cone_deg, args.max_incidence_deg);
     let checking = || {
@@ -128,7 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let report = if args.reference_scan.is_empty() {
         thickness::check_deviation(&grid, &fused, &config, &deposition).with_context(checking)?
     } else {
-        let earlier_views = scan::load_views(&args.reference_scan, &calibrations, &acquisition)?;
+        let earlier_views = scan::load_views(&args.reference_scan, &calibrations, &loading)?;
         let earlier = fusion::fuse(&grid, &earlier_views, &FusionConfig { wet: false, ..fusion_config }).with_context(fusing)?;
         thickness::check_layer(&grid, &fused, &earlier, &config, &deposition).with_context(checking)?
     };
