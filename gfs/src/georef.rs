@@ -181,7 +181,7 @@ impl CameraModel {
             return Err(fail("it needs the camera's reflectance calibration".to_owned()));
         }
         let f = &correction.modulation_hz;
-        if !(1..=2).contains(&f.len()) || !f.iter().all(|v| v.is_finite() && *v > 0.0) {
+        if !MultipathCorrection::valid_frequencies(f) {
             return Err(fail(format!("modulation frequencies {f:?} Hz: expected one or two positive values")));
         }
         self.multipath = Some(correction);

@@ -54,6 +54,12 @@ impl MultipathCorrection {
         Self { modulation_hz, receiver_stride_px: 8, source_stride_px: 16 }
     }
 
+    /// Whether `modulation_hz` are frequencies a ToF camera's mode can have here: one or two
+    /// (the unwrapping modes), each positive and finite.
+    pub fn valid_frequencies(modulation_hz: &[f64]) -> bool {
+        (1..=2).contains(&modulation_hz.len()) && modulation_hz.iter().all(|f| f.is_finite() && *f > 0.0)
+    }
+
     /// The estimated range bias of every pixel, metres (positive: measured too long; NaN
     /// where the pixel has no point), from the points in the camera frame, their normals
     /// and reflectance (row-major, `intrinsics`' size).

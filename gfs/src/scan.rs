@@ -287,7 +287,14 @@ pub fn load_views(paths: &[PathBuf], calibrations: &CalibrationSet, options: &Lo
                 let id = calibrations.resolve_camera(scan.camera_id.as_deref(), &context).map_err(calibration)?;
                 let modulation = match (&scan.modulation_hz, options.multipath_correction) {
                     (_, false) => None,
-                    (Some(frequencies), true) => Some(frequencies.clone()),
+                    (Some(frequencies), true) if MultipathCorrection::valid_frequencies(frequencies) => Some(frequencies.clone()),
+                    (Some(frequencies), true) => {
+                        let mhz: Vec<f64> = frequencies.iter().map(|f| f / 1e6).collect();
+                        return Err(ScanError::Layout {
+                            path: path.clone(),
+                            message: format!("meta.json's modulation_mhz {mhz:?}: the multipath correction needs one or two positive frequencies"),
+                        });
+                    }
                     (None, true) => {
                         return Err(ScanError::Layout {
                             path: path.clone(),

@@ -209,6 +209,9 @@ fn the_multipath_correction_takes_each_scans_modulation_frequencies_and_needs_th
     let bare = s.root.join("no_modulation");
     write_scan(&bare, &scene::stations()[0], 1);
     let mut meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(bare.join("meta.json")).expect("read")).expect("json");
+    meta["modulation_mhz"] = serde_json::json!([120.0, 90.0, 0.0]);
+    std::fs::write(bare.join("meta.json"), meta.to_string()).expect("write");
+    refused(std::slice::from_ref(&bare), &both, "meta.json's modulation_mhz [120.0, 90.0, 0.0]: the multipath correction needs one or two positive frequencies");
     meta.as_object_mut().expect("an object").remove("modulation_mhz");
     std::fs::write(bare.join("meta.json"), meta.to_string()).expect("write");
     refused(&[bare], &both, "meta.json has no modulation_mhz");
