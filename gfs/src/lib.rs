@@ -12,6 +12,7 @@
 pub mod acquisition;
 pub mod calibration_file;
 pub mod camera;
+pub mod check_flags;
 pub mod classifiers;
 pub mod cli;
 pub mod cloud;

@@ -256,7 +256,7 @@ pub fn write_averaged(
 }
 
 /// How [`load_views`] turns scans into views.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct LoadOptions {
     /// How raw frames are averaged.
     pub acquisition: AcquisitionConfig,

@@ -22,6 +22,7 @@
 pub mod cell;
 pub mod commissioning;
 pub mod defects;
+pub mod gfs_checks;
 pub mod inspection;
 pub mod metrics;
 pub mod overrides;

@@ -28,6 +28,7 @@ use sim::tof::ThermalState;
 use crate::cell::{Area, Cell, PassSetting, ScanOutcome, SprayMask, WorkOutcome};
 use crate::commissioning::{self, LabelledView};
 use crate::defects;
+use crate::gfs_checks::CheckScript;
 use crate::inspection::{AveragedView, Design, GfsStation, Inspection, cell_data};
 use crate::metrics;
 use crate::recording::Recording;
@@ -87,37 +88,48 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
     report.commissioning = commissioning;
     report.timing.commissioning = timing;
     report.timing.commissioning_wall_s = wall.elapsed().as_secs_f64();
-    produce(scenario, &mut cell, &station, &mut report, out_dir, options.recording, &bar)?;
+    let mut script = if scenario.outputs.scans {
+        let models = report.commissioning.classifiers.iter().map(|c| CheckedStep::parse(&c.step).map(|step| (step, c.file.clone()))).collect::<Result<Vec<_>, _>>()?;
+        Some(CheckScript::new(scenario, &station, out_dir, models)?)
+    } else {
+        None
+    };
+    produce(scenario, &mut cell, &station, &mut report, out_dir, options.recording, &bar, script.as_mut())?;
     if scenario.strategy.compare_naive && scenario.strategy.kind == StrategyKind::Feedback {
         let naive = scenario.naive_baseline();
         let dir = out_dir.join("naive");
         bar.set_message("naive baseline");
-        let panel = produce_panel(&naive, Cell::new(&naive)?, &mut station, &dir, &bar)
+        let panel = produce_panel(&naive, Cell::new(&naive)?, &mut station, &dir, &bar, script.as_mut())
             .context("producing the naive baseline's panel (strategy.compare_naive)")?;
         report.baseline = Some(report.absorb_panel(panel, &naive));
     }
     if let Some((other, transfer_cell)) = transfer {
         let dir = out_dir.join("transfer");
         bar.set_message("transfer panel");
-        let panel = produce_panel(&other, transfer_cell, &mut station, &dir, &bar).context("producing the transfer panel ([transfer])")?;
+        let panel = produce_panel(&other, transfer_cell, &mut station, &dir, &bar, script.as_mut()).context("producing the transfer panel ([transfer])")?;
         report.transfer = Some(report.absorb_panel(panel, &other));
     }
     bar.finish_and_clear();
+    if let Some(script) = &script {
+        script.write(scenario)?;
+    }
     report.timing.total_wall_s = wall.elapsed().as_secs_f64();
     Ok(report)
 }
 
 /// Produces another panel, in its fresh `cell`, with the commissioned station (its design
 /// exported for this panel's mould) into `dir`.
-fn produce_panel(scenario: &Scenario, mut cell: Cell, station: &mut GfsStation, dir: &Path, bar: &ProgressBar) -> Result<Report> {
+fn produce_panel(scenario: &Scenario, mut cell: Cell, station: &mut GfsStation, dir: &Path, bar: &ProgressBar, script: Option<&mut CheckScript>) -> Result<Report> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     (station.design_gfrc, station.design_total) = designs(scenario, &cell, dir)?;
     let mut report = Report::new(scenario);
-    produce(scenario, &mut cell, station, &mut report, dir, None, bar)?;
+    produce(scenario, &mut cell, station, &mut report, dir, None, bar, script)?;
     Ok(report)
 }
 
-/// One panel through the workflow's instructions, from the first step to the end.
+/// One panel through the workflow's instructions, from the first step to the end; each
+/// check that exports its scan goes into `script`.
+#[allow(clippy::too_many_arguments)]
 fn produce(
     scenario: &Scenario,
     cell: &mut Cell,
@@ -126,6 +138,7 @@ fn produce(
     out_dir: &Path,
     recording: Option<&Recording>,
     bar: &ProgressBar,
+    mut script: Option<&mut CheckScript>,
 ) -> Result<()> {
     let wall = Instant::now();
     if let Some(rec) = recording {
@@ -183,7 +196,7 @@ fn produce(
                 let processing = if thickness { THICKNESS_S_PER_VIEW * views } else { 0.0 }
                     + if inspection.surface.is_some() { SURFACE_S_PER_VIEW * views } else { 0.0 };
                 cell.wait(processing)?;
-                score(scenario, cell, station, &scan, &data, &inspection, step, report, out_dir)?;
+                score(scenario, cell, station, &scan, &data, &inspection, step, report, out_dir, script.as_deref_mut())?;
                 report.timing.add_wall(step, inspection.thickness_wall_s, inspection.surface_wall_s);
                 if let Some(rec) = recording {
                     rec.log_scan(cell, step, &scan, &data, &inspection, station)?;
@@ -652,11 +665,14 @@ fn score(
     step: ProductionStep,
     report: &mut Report,
     out_dir: &Path,
+    script: Option<&mut CheckScript>,
 ) -> Result<()> {
     let t = report.timing.step(step);
     t.scan_s += scan.duration_s;
     t.scans += 1;
     let scan_index = t.scans - 1;
+    let maps_written = scenario.outputs.maps || scenario.outputs.clouds;
+    let mut thickness_outputs = None;
     if let (Some(check), Some(fused)) = (&inspection.thickness, &inspection.fused) {
         let design = match step {
             ProductionStep::I | ProductionStep::II => &station.design_gfrc,
@@ -672,10 +688,11 @@ fn score(
         let within = metrics::fraction_within_tolerance(&cell.material, layers, &cell.thickness_cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
         let iteration = report.thickness_checks(step).len();
         let name = format!("thickness_{}_{iteration}", step.name());
-        if scenario.outputs.maps || scenario.outputs.clouds {
+        if maps_written {
             let dir = out_dir.join(&name);
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
             gfs::thickness::write_outputs(&dir, &design.grid, fused, check).context("writing the thickness maps")?;
+            thickness_outputs = Some(dir);
         }
         report.push_thickness_check(
             step,
@@ -690,6 +707,12 @@ fn score(
             },
         );
     }
+    let mut surface_outputs = None;
+    if let Some(map) = inspection.surface.as_ref().filter(|_| maps_written) {
+        let dir = out_dir.join(format!("quality_{}_{scan_index}", step.name()));
+        gfs::surface_map::write_outputs(&dir, &station.design(step).grid, map).context("writing the surface quality map")?;
+        surface_outputs = Some(dir);
+    }
     if scenario.outputs.scans {
         let dir = out_dir.join(format!("scan_{}_{scan_index}", step.name()));
         for (k, view) in data.iter().enumerate() {
@@ -698,10 +721,9 @@ fn score(
             gfs::scan::write_averaged(&path, &view.camera_id, &view.intrinsics, &view.pose, &conditions, &view.modulation_hz, &view.averaged)
                 .with_context(|| format!("writing the scan {}", path.display()))?;
         }
-    }
-    if let Some(map) = inspection.surface.as_ref().filter(|_| scenario.outputs.maps || scenario.outputs.clouds) {
-        let dir = out_dir.join(format!("quality_{}_{scan_index}", step.name()));
-        gfs::surface_map::write_outputs(&dir, &station.design(step).grid, map).context("writing the surface quality map")?;
+        if let Some(script) = script {
+            script.push(step, out_dir, &dir, thickness_outputs.as_deref(), surface_outputs.as_deref())?;
+        }
     }
     if let Some(checked) = step.surface_check().filter(|_| inspection.surface.is_some()) {
         let labels = sim::professional::judge(

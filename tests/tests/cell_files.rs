@@ -1,7 +1,8 @@
 //! What a run writes as a real cell's files — the scans (`outputs.scans`), the calibration
 //! files, the classifier models and the design exports — hold everything the loop's checks
-//! used: the GFS reading only those files (as `gfs thickness` and `gfs surface` do) fuses
-//! the same thickness and draws the same surface map, to the bit.
+//! used: the GFS reading only those files fuses the same thickness and draws the same
+//! surface map, to the bit, through the library and through the `gfs` commands of the
+//! run's `gfs_checks.sh`.
 
 use std::path::{Path, PathBuf};
 
@@ -15,6 +16,17 @@ use gfs::scan::LoadOptions;
 use gfs::steps::CheckedStep;
 use gfs::surface_map;
 use spraycell_tests::{load, small_panel};
+
+/// The `gfs` binary of the workspace's test build, beside this test's (`target/<profile>/`):
+/// the test command (`cargo nextest run --workspace`) builds it for the gfs package's own
+/// command-line tests.
+fn gfs_binary() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test's own path");
+    let dir = exe.parent().and_then(Path::parent).expect("the test lies in target/<profile>/deps");
+    let gfs = dir.join(format!("gfs{}", std::env::consts::EXE_SUFFIX));
+    assert!(gfs.is_file(), "{} is missing: the workspace's test command builds it, or `cargo build --release --bin gfs`", gfs.display());
+    gfs
+}
 
 /// The entries of `dir`, sorted, with the extension `ext` if given.
 fn entries(dir: &Path, ext: Option<&str>) -> Vec<PathBuf> {
@@ -94,4 +106,12 @@ fn reproduce_from_files(multipath_correction: bool) {
         let read = |d: &Path| std::fs::read(d.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(read(&out.join("quality_I_0")) == read(&again), "{name} differs from the run's");
     }
+
+    // The commands: the run's script redoes both checks with the `gfs` binary and compares
+    // every file with the run's.
+    let script = std::process::Command::new("sh").arg(scenarios::gfs_checks::SCRIPT).current_dir(out).env("GFS", gfs_binary()).output().expect("runs sh");
+    let stdout = String::from_utf8_lossy(&script.stdout);
+    assert!(script.status.success() && stdout.contains("all 2 checks redone: the same files"), "{stdout}{}", String::from_utf8_lossy(&script.stderr));
+    let text = std::fs::read_to_string(out.join(scenarios::gfs_checks::SCRIPT)).expect("the script");
+    assert_eq!(text.contains("--multipath-correction"), multipath_correction, "{text}");
 }

@@ -17,7 +17,6 @@ mod roughness;
 mod scan_files;
 mod surface;
 mod train;
-mod views;
 
 /// The geometric feedback system of a robotic concrete spraying cell.
 #[derive(Parser)]

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use gfs::calibration_file::CalibrationSet;
+use gfs::check_flags::{SurfaceFlags, SurfaceSettings};
 use gfs::design::DesignMesh;
 use gfs::design_grid::DesignGrid;
 use gfs::model_file::SurfaceModel;
-use gfs::quality::QualityOptions;
 use gfs::scan;
 use gfs::surface_map;
 
@@ -34,54 +34,24 @@ pub struct Args {
     /// Output directory for quality.ply, quality.png and summary.json.
     #[arg(long)]
     out: PathBuf,
-    /// Grid cell size on the design, mm.
-    #[arg(long, default_value_t = 2.0)]
-    cell_mm: f64,
-    /// Tool footprint, mm²: undesired patches smaller than this are removed from each
-    /// view's map, and smaller regions on the part are listed but not worked again.
-    #[arg(long, default_value_t = 2500.0)]
-    footprint_mm2: f64,
-    /// Spatial sigma of the bilateral filter of the probabilities, pixels.
-    #[arg(long, default_value_t = QualityOptions::default().bilateral_sigma_px)]
-    bilateral_sigma_px: f64,
-    /// The surface is wet: pixels seen within --wet-cone-deg of orthogonal are not
-    /// classified (their glints read as texture); another view covers them.
-    #[arg(long)]
-    wet: bool,
-    /// Half-angle of the cone around the normal in which wet pixels are left out, degrees.
-    #[arg(long, default_value_t = 10.0)]
-    wet_cone_deg: f64,
+    /// The check's settings.
     #[command(flatten)]
-    views: crate::views::ViewArgs,
+    flags: SurfaceFlags,
 }
 
 /// Runs `gfs surface`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    for (name, value) in [("--cell-mm", args.cell_mm), ("--footprint-mm2", args.footprint_mm2), ("--wet-cone-deg", args.wet_cone_deg), ("--bilateral-sigma-px", args.bilateral_sigma_px)] {
-        if !(value.is_finite() && value > 0.0) {
-            bail!("{name} {value} must be a positive number");
-        }
-    }
-    if args.wet_cone_deg >= 90.0 {
-        bail!("--wet-cone-deg {} must be below 90", args.wet_cone_deg);
-    }
-    let options = QualityOptions {
-        footprint_m2: args.footprint_mm2 * 1e-6,
-        bilateral_sigma_px: args.bilateral_sigma_px,
-        wet_min_incidence_rad: args.wet.then(|| args.wet_cone_deg.to_radians()),
-        ..QualityOptions::default()
-    };
-    let loading = args.views.options();
+    let SurfaceSettings { options, loading, cell_m } = args.flags.settings()?;
     let model = SurfaceModel::load(&args.model, None)?;
     let calibrations = CalibrationSet::read(&args.calibration)?;
     let design = DesignMesh::from_file(&args.design)?;
-    let grid = DesignGrid::new(&design, args.cell_mm * 1e-3).with_context(|| format!("design {}", args.design.display()))?;
+    let grid = DesignGrid::new(&design, cell_m).with_context(|| format!("design {}", args.design.display()))?;
     let views = scan::load_views(&args.scan, &calibrations, &loading)?;
     let check = surface_map::check_part(&grid, &model, &views, &options).map_err(|err| {
         // The library names a view by its index; the user gave it as a path.
         let context = match &err {
             surface_map::PartCheckError::View { index, .. } => format!("scan {}", args.scan[*index].display()),
-            surface_map::PartCheckError::Map(_) => format!("design {} (--cell-mm {})", args.design.display(), args.cell_mm),
+            surface_map::PartCheckError::Map(_) => format!("design {} (--cell-mm {})", args.design.display(), args.flags.cell_mm),
         };
         anyhow::Error::new(err).context(context)
     })?;

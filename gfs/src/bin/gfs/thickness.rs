@@ -4,12 +4,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use gfs::calibration_file::CalibrationSet;
-use gfs::deposition::NozzleLimits;
+use gfs::check_flags::{ThicknessFlags, ThicknessSettings};
 use gfs::design::DesignMesh;
 use gfs::design_grid::DesignGrid;
 use gfs::fusion::{self, FusionConfig};
 use gfs::scan;
-use gfs::thickness::{self, ThicknessConfig};
+use gfs::thickness;
 
 /// Arguments of `gfs thickness`.
 #[derive(clap::Args)]
@@ -21,13 +21,6 @@ pub struct Args {
     /// Design mesh (OBJ, STL or PLY), base frame, metres, normals away from the mould.
     #[arg(long)]
     design: PathBuf,
-    /// Lower threshold, mm: deviation from the design (or layer thickness with
-    /// --reference-scan) below which there is too little material.
-    #[arg(long, allow_negative_numbers = true)]
-    low: f64,
-    /// Upper threshold, mm: above it there is too much material.
-    #[arg(long, allow_negative_numbers = true)]
-    high: f64,
     /// Output directory for thickness.ply, thickness.png and summary.json.
     #[arg(long)]
     out: PathBuf,
@@ -38,88 +31,24 @@ pub struct Args {
     /// since then instead of the deviation from the design.
     #[arg(long, num_args = 1..)]
     reference_scan: Vec<PathBuf>,
-    /// The surface is wet: drop near-orthogonal observations.
-    #[arg(long)]
-    wet: bool,
-    /// Half-angle of the cone around the normal in which wet observations are dropped, degrees.
-    #[arg(long, default_value_t = 10.0)]
-    wet_cone_deg: f64,
-    /// Observations more inclined than this to the design normal are dropped, degrees.
-    #[arg(long, default_value_t = 75.0)]
-    max_incidence_deg: f64,
-    /// Grid cell size on the design, mm.
-    #[arg(long, default_value_t = 2.0)]
-    cell_mm: f64,
-    /// Smallest region that triggers an action (the tool footprint), mm².
-    #[arg(long, default_value_t = 10_000.0)]
-    min_area_mm2: f64,
-    /// How far beyond a too-thin region a correction deposits, mm (margin plus footprint
-    /// half-width); a correction then adds no more than the cells it reaches can take
-    /// (default 0: unlimited).
-    #[arg(long, default_value_t = 0.0)]
-    correction_reach_mm: f64,
-    /// Value corrections aim at, mm (default: 0 within the thresholds, or their middle in
-    /// layer mode).
-    #[arg(long, allow_negative_numbers = true)]
-    target_mm: Option<f64>,
-    /// Preferred stand-off of a correction's passes, mm (the nozzle's nominal one).
-    #[arg(long, default_value_t = NozzleLimits::default().standoff_nominal_m * 1e3)]
-    nozzle_standoff_mm: f64,
-    /// Fastest traverse speed of a correction's passes, mm/s.
-    #[arg(long, default_value_t = NozzleLimits::default().speed_max_m_per_s * 1e3)]
-    nozzle_max_speed_mm_s: f64,
-    /// Line spacing of a correction's raster, mm.
-    #[arg(long, default_value_t = NozzleLimits::default().line_spacing_m * 1e3)]
-    line_spacing_mm: f64,
+    /// The check's settings.
     #[command(flatten)]
-    views: crate::views::ViewArgs,
+    flags: ThicknessFlags,
 }
 
 /// Runs `gfs thickness`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    for (name, value) in [("--low", args.low), ("--high", args.high), ("--cell-mm", args.cell_mm), ("--min-area-mm2", args.min_area_mm2), ("--correction-reach-mm", args.correction_reach_mm)] {
-        if !value.is_finite() {
-            bail!("{name} {value} is not a finite number");
-        }
-    }
-    if args.low >= args.high {
-        bail!("--low {} mm must be below --high {} mm", args.low, args.high);
-    }
-    let config = ThicknessConfig {
-        low_m: args.low * 1e-3,
-        high_m: args.high * 1e-3,
-        target_m: args.target_mm.map(|t| t * 1e-3),
-        min_region_area_m2: args.min_area_mm2 * 1e-6,
-        correction_reach_m: args.correction_reach_mm * 1e-3,
-        nozzle: NozzleLimits {
-            standoff_nominal_m: args.nozzle_standoff_mm * 1e-3,
-            speed_max_m_per_s: args.nozzle_max_speed_mm_s * 1e-3,
-            line_spacing_m: args.line_spacing_mm * 1e-3,
-            ..NozzleLimits::default()
-        },
-    };
-    config.nozzle.validate().with_context(|| {
-        format!(
-            "the nozzle limits (--nozzle-standoff-mm {}, --nozzle-max-speed-mm-s {}, --line-spacing-mm {})",
-            args.nozzle_standoff_mm, args.nozzle_max_speed_mm_s, args.line_spacing_mm
-        )
-    })?;
-    let fusion_config = FusionConfig {
-        wet: args.wet,
-        wet_min_incidence_rad: args.wet_cone_deg.to_radians(),
-        max_incidence_rad: args.max_incidence_deg.to_radians(),
-        ..FusionConfig::default()
-    };
-    let loading = args.views.options();
+    let flags = &args.flags;
+    let ThicknessSettings { check: config, fusion: fusion_config, loading, cell_m } = flags.settings()?;
     let calibrations = CalibrationSet::read(&args.calibration)?;
     let design = DesignMesh::from_file(&args.design)?;
-    let grid = DesignGrid::new(&design, args.cell_mm * 1e-3).with_context(|| format!("design {}", args.design.display()))?;
+    let grid = DesignGrid::new(&design, cell_m).with_context(|| format!("design {}", args.design.display()))?;
     let views = scan::load_views(&args.scan, &calibrations, &loading)?;
     // The library's errors name its SI parameters; these name the flags they came from.
-    let fusing = || format!("fusing the scans (--wet-cone-deg {}, --max-incidence-deg {})", args.wet_cone_deg, args.max_incidence_deg);
+    let fusing = || format!("fusing the scans (--wet-cone-deg {}, --max-incidence-deg {})", flags.wet_cone_deg, flags.max_incidence_deg);
     let checking = || {
-        let target = args.target_mm.map_or(String::new(), |t| format!(", --target-mm {t}"));
-        format!("checking the thickness (--low {}, --high {}{target})", args.low, args.high)
+        let target = flags.target_mm.map_or(String::new(), |t| format!(", --target-mm {t}"));
+        format!("checking the thickness (--low {}, --high {}{target})", flags.low, flags.high)
     };
     let fused = fusion::fuse(&grid, &views, &fusion_config).with_context(fusing)?;
     let deposition = calibrations.deposition();
