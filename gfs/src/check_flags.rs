@@ -108,16 +108,23 @@ impl<const E: i32> std::str::FromStr for Scaled<E> {
 
     fn from_str(text: &str) -> Result<Self, String> {
         let t = text.trim();
-        // A bare decimal (an exponent of its own would be moved as well, but is not accepted
-        // here, so that `1e3` is not read as `1e3e-3`).
-        let plain = t.strip_prefix(['-', '+']).unwrap_or(t);
-        if plain.is_empty() || plain.chars().any(|c| !(c.is_ascii_digit() || c == '.')) || plain.matches('.').count() > 1 || plain == "." {
-            return match t.parse::<f64>() {
-                Ok(v) if !v.is_finite() => Ok(Self { si: v }),
-                _ => Err(format!("`{text}` is not a decimal number")),
-            };
+        let invalid = || format!("`{text}` is not a number");
+        // Non-finite values are read as they are, for the range check to name them.
+        if let Ok(v) = t.parse::<f64>()
+            && !v.is_finite()
+        {
+            return Ok(Self { si: v });
         }
-        format!("{t}e-{E}").parse::<f64>().map(|si| Self { si }).map_err(|e| format!("`{text}`: {e}"))
+        let (mantissa, exponent) = match t.split_once(['e', 'E']) {
+            Some((m, e)) => (m, e.parse::<i32>().map_err(|_| invalid())?),
+            None => (t, 0),
+        };
+        let digits = mantissa.strip_prefix(['-', '+']).unwrap_or(mantissa);
+        if !digits.chars().any(|c| c.is_ascii_digit()) || digits.chars().any(|c| !(c.is_ascii_digit() || c == '.')) || digits.matches('.').count() > 1 {
+            return Err(invalid());
+        }
+        let shifted = exponent.checked_sub(E).ok_or_else(invalid)?;
+        format!("{mantissa}e{shifted}").parse::<f64>().map(|si| Self { si }).map_err(|_| invalid())
     }
 }
 
@@ -554,7 +561,9 @@ mod tests {
         for (si, text) in [(0.0682, "68.2"), (-0.002, "-2"), (0.4, "400"), (1.5e-7, "0.00015"), (12.0, "12000"), (0.0, "0")] {
             assert_eq!(Millimetres { si }.to_string(), text);
         }
-        for bad in ["", "x", "1e3", "1.2.3", "--2", "."] {
+        assert_eq!(mm("6.82e1").to_bits(), 0.0682f64.to_bits());
+        assert_eq!(mm("-2E0").to_bits(), (-0.002f64).to_bits());
+        for bad in ["", "x", "1e", "e3", "1.2.3", "--2", ".", "1e3.5", "0x10"] {
             assert!(bad.parse::<Millimetres>().is_err(), "{bad:?}");
         }
         // Every double round-trips through its text, including those that no product

@@ -15,6 +15,7 @@ use gfs::scan::LoadOptions;
 use gfs::steps::{CheckedStep, ProductionStep};
 
 use crate::inspection::GfsStation;
+use crate::report::{ClassifierOrigin, ClassifierSource};
 use crate::scenario::Scenario;
 
 /// The script's name in the run's directory.
@@ -42,25 +43,25 @@ pub struct CheckScript {
 }
 
 impl CheckScript {
-    /// A script for the run in `root` with the station's settings. `models` names the
-    /// classifier files as the report's `commissioning.classifiers` do (relative to `root`
-    /// when trained, relative to the working directory when loaded).
-    pub fn new(scenario: &Scenario, station: &GfsStation, root: &Path, models: impl IntoIterator<Item = (CheckedStep, Option<String>)>) -> Result<Self> {
+    /// A script for the run in `root` with the station's settings and the classifiers
+    /// the report lists (`commissioning.classifiers`: a trained one's file relative to
+    /// `root`, a loaded one's as the scenario gave it).
+    pub fn new(scenario: &Scenario, station: &GfsStation, root: &Path, classifiers: &[ClassifierSource]) -> Result<Self> {
         let loading = LoadOptions { acquisition: station.acquisition, multipath_correction: scenario.gfs.multipath_correction };
         let cell_m = scenario.design.check_cell_m;
         let thickness = ThicknessFlags::for_settings(&ThicknessSettings { check: station.thickness, fusion: station.fusion, loading: loading.clone(), cell_m })
             .context("writing the thickness check's settings as gfs flags")?;
         let surface = SurfaceFlags::for_settings(&SurfaceSettings { options: station.quality, loading, cell_m })
             .context("writing the surface check's settings as gfs flags")?;
-        let models = models
-            .into_iter()
-            .map(|(step, file)| -> Result<_> {
-                let path = match file {
-                    None => None,
-                    Some(f) if root.join(&f).is_file() => Some(PathBuf::from(f)),
-                    // A loaded classifier: by its absolute path, so that the script runs
-                    // from the run's directory.
-                    Some(f) => Some(std::fs::canonicalize(&f).with_context(|| format!("locating the step {} classifier {f}", step.name()))?),
+        let models = classifiers
+            .iter()
+            .map(|c| -> Result<_> {
+                let step = CheckedStep::parse(&c.step)?;
+                let path = match (&c.file, c.source) {
+                    (None, _) => None,
+                    (Some(f), ClassifierOrigin::Trained) => Some(PathBuf::from(f)),
+                    // By its absolute path, so that the script runs from the run's directory.
+                    (Some(f), ClassifierOrigin::Loaded) => Some(std::fs::canonicalize(f).with_context(|| format!("locating the step {} classifier {f}", step.name()))?),
                 };
                 Ok((step, path))
             })

@@ -89,8 +89,7 @@ pub fn run(scenario: &Scenario, out_dir: &Path, options: &RunOptions) -> Result<
     report.timing.commissioning = timing;
     report.timing.commissioning_wall_s = wall.elapsed().as_secs_f64();
     let mut script = if scenario.outputs.scans {
-        let models = report.commissioning.classifiers.iter().map(|c| CheckedStep::parse(&c.step).map(|step| (step, c.file.clone()))).collect::<Result<Vec<_>, _>>()?;
-        Some(CheckScript::new(scenario, &station, out_dir, models)?)
+        Some(CheckScript::new(scenario, &station, out_dir, &report.commissioning.classifiers)?)
     } else {
         None
     };
