@@ -339,10 +339,7 @@ impl ThicknessFlags {
             format!("--line-spacing-mm={}", self.line_spacing_mm),
             format!("--max-incidence-deg={}", self.max_incidence_deg),
         ]);
-        if self.wet {
-            args.push("--wet".into());
-        }
-        args.push(format!("--wet-cone-deg={}", self.wet_cone_deg));
+        wet_args(&mut args, self.wet, self.wet_cone_deg);
         self.views.args(&mut args);
         args
     }
@@ -434,13 +431,18 @@ impl SurfaceFlags {
             format!("--footprint-mm2={}", self.footprint_mm2),
             format!("--bilateral-sigma-px={}", self.bilateral_sigma_px),
         ];
-        if self.wet {
-            args.push("--wet".into());
-        }
-        args.push(format!("--wet-cone-deg={}", self.wet_cone_deg));
+        wet_args(&mut args, self.wet, self.wet_cone_deg);
         self.views.args(&mut args);
         args
     }
+}
+
+/// `--wet` if so, and the cone either way (both commands name them alike).
+fn wet_args(args: &mut Vec<String>, wet: bool, cone_deg: f64) {
+    if wet {
+        args.push("--wet".into());
+    }
+    args.push(format!("--wet-cone-deg={cone_deg}"));
 }
 
 /// An error unless `value` (the flag's `shown`) is finite.
