@@ -25,7 +25,7 @@
 //! ```
 //!
 //! ([`write_averaged`] writes the `depth.npy` form: what the GFS holds of a view once its
-//! frames are averaged), or a **georeferenced PLY cloud** file (points in the robot base frame, metres; optional
+//! frames are averaged; [`write_frames`] the raw frames in NPY), or a **georeferenced PLY cloud** file (points in the robot base frame, metres; optional
 //! scalar fields `intensity`, `reflectance`), for which no sensor position is known.
 
 use std::path::{Path, PathBuf};
@@ -222,28 +222,9 @@ pub const AVERAGED_SCAN_FILES: [&str; 5] = ["meta.json", "pose.json", "depth.npy
 /// `depth_sigma.npy`, all five together or none ([`io::write_together`]). The averaged
 /// frame's per-pixel sample counts and confidences are not kept: georeferencing does not
 /// read them.
-pub fn write_averaged(
-    dir: &Path,
-    camera_id: &str,
-    intrinsics: &Intrinsics,
-    pose: &ControllerPose,
-    conditions: &ViewConditions,
-    modulation_hz: &[f64],
-    frame: &AveragedFrame,
-) -> Result<(), ScanError> {
-    let mut meta = serde_json::to_value(intrinsics).map_err(|e| IoError::format(dir.join("meta.json"), e.to_string()))?;
-    meta["camera_id"] = camera_id.into();
-    if let Some(t) = conditions.temperature_c {
-        meta["temperature_c"] = t.into();
-    }
-    if let Some(e) = conditions.exposure_us {
-        meta["exposure_us"] = e.into();
-    }
-    if !modulation_hz.is_empty() {
-        meta["modulation_mhz"] = modulation_hz.iter().map(|f| f / 1e6).collect::<Vec<f64>>().into();
-    }
-    let meta = serde_json::to_string_pretty(&meta).map_err(|e| IoError::format(dir.join("meta.json"), e.to_string()))?;
-    let pose = serde_json::to_string_pretty(pose).map_err(|e| IoError::format(dir.join("pose.json"), e.to_string()))?;
+pub fn write_averaged(dir: &Path, view: &ViewMeta<'_>, frame: &AveragedFrame) -> Result<(), ScanError> {
+    let meta = view.meta_json(dir, None)?;
+    let pose = view.pose_json(dir)?;
     let [meta_name, pose_name, depth, intensity, sigma] = AVERAGED_SCAN_FILES;
     io::write_together(dir, &AVERAGED_SCAN_FILES, |staging| {
         io::write_atomic(&staging.join(meta_name), |w| std::io::Write::write_all(w, meta.as_bytes()))?;
@@ -253,6 +234,79 @@ pub fn write_averaged(
         io::npy::write_image(&staging.join(sigma), &frame.depth_sigma_m)
     })?;
     Ok(())
+}
+
+/// Writes one camera's raw frames at one pose as a camera scan directory, as the camera
+/// driver delivers them: `meta.json` (as [`write_averaged`]'s, plus the frames' depth scale
+/// and offset), `pose.json` and `frame_<nn>_depth_c16.npy`, `frame_<nn>_intensity.npy`,
+/// `frame_<nn>_confidence.npy` per frame, all together or none. [`Scan::load`] reads the
+/// frames back as they were, and averaging them gives what the GFS averaged on arrival.
+pub fn write_frames(dir: &Path, view: &ViewMeta<'_>, frames: &[RawFrame]) -> Result<(), ScanError> {
+    let first = frames.first().ok_or_else(|| ScanError::Layout { path: dir.to_owned(), message: "a scan of no frames cannot be written".into() })?;
+    let scale = (first.depth_scale_m_per_count, first.depth_offset_m);
+    if let Some(i) = frames.iter().position(|f| (f.depth_scale_m_per_count, f.depth_offset_m) != scale) {
+        return Err(ScanError::Layout { path: dir.to_owned(), message: format!("frame {i:02} has another depth scale or offset than frame 00; meta.json holds one") });
+    }
+    let meta = view.meta_json(dir, Some(scale))?;
+    let pose = view.pose_json(dir)?;
+    let channels = ["depth_c16", "intensity", "confidence"];
+    let mut names = vec!["meta.json".to_owned(), "pose.json".to_owned()];
+    names.extend((0..frames.len()).flat_map(|i| channels.map(|c| format!("frame_{i:02}_{c}.npy"))));
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    io::write_together(dir, &names, |staging| {
+        io::write_atomic(&staging.join("meta.json"), |w| std::io::Write::write_all(w, meta.as_bytes()))?;
+        io::write_atomic(&staging.join("pose.json"), |w| std::io::Write::write_all(w, pose.as_bytes()))?;
+        for (i, frame) in frames.iter().enumerate() {
+            for (channel, image) in channels.iter().zip([&frame.depth_c16, &frame.intensity, &frame.confidence]) {
+                io::npy::write_image(&staging.join(format!("frame_{i:02}_{channel}.npy")), image)?;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// What a camera scan directory's `meta.json` and `pose.json` say about one view.
+#[derive(Debug, Clone, Copy)]
+pub struct ViewMeta<'a> {
+    /// The camera (matches the calibration files).
+    pub camera_id: &'a str,
+    /// The intrinsics the camera reports.
+    pub intrinsics: &'a Intrinsics,
+    /// The flange pose the controller reports.
+    pub pose: &'a ControllerPose,
+    /// Temperature and exposure.
+    pub conditions: ViewConditions,
+    /// The operating mode's modulation frequencies, Hz (none: not written).
+    pub modulation_hz: &'a [f64],
+}
+
+impl ViewMeta<'_> {
+    /// `meta.json`'s text, with the frames' depth `scale` (m per count, offset m) if given.
+    fn meta_json(&self, dir: &Path, scale: Option<(f64, f64)>) -> Result<String, ScanError> {
+        let format_error = |e: serde_json::Error| ScanError::Io(IoError::format(dir.join("meta.json"), e.to_string()));
+        let mut meta = serde_json::to_value(self.intrinsics).map_err(format_error)?;
+        meta["camera_id"] = self.camera_id.into();
+        if let Some(t) = self.conditions.temperature_c {
+            meta["temperature_c"] = t.into();
+        }
+        if let Some(e) = self.conditions.exposure_us {
+            meta["exposure_us"] = e.into();
+        }
+        if !self.modulation_hz.is_empty() {
+            meta["modulation_mhz"] = self.modulation_hz.iter().map(|f| f / 1e6).collect::<Vec<f64>>().into();
+        }
+        if let Some((per_count, offset)) = scale {
+            meta["depth_scale_m_per_count"] = per_count.into();
+            meta["depth_offset_m"] = offset.into();
+        }
+        serde_json::to_string_pretty(&meta).map_err(format_error)
+    }
+
+    /// `pose.json`'s text.
+    fn pose_json(&self, dir: &Path) -> Result<String, ScanError> {
+        serde_json::to_string_pretty(self.pose).map_err(|e| ScanError::Io(IoError::format(dir.join("pose.json"), e.to_string())))
+    }
 }
 
 /// How [`load_views`] turns scans into views.
@@ -489,7 +543,7 @@ mod tests {
         let conditions = ViewConditions { temperature_c: Some(31.5), exposure_us: Some(250.0) };
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("scan");
-        write_averaged(&path, "cam2", &intrinsics, &pose, &conditions, &[120e6, 90e6], &frame).expect("writes");
+        write_averaged(&path, &ViewMeta { camera_id: "cam2", intrinsics: &intrinsics, pose: &pose, conditions, modulation_hz: &[120e6, 90e6] }, &frame).expect("writes");
         let Scan::Camera(scan) = Scan::load(&path).expect("reads") else { panic!("a camera scan") };
         assert_eq!((scan.camera_id.as_deref(), scan.intrinsics, scan.pose), (Some("cam2"), intrinsics, Some(pose)));
         assert_eq!((scan.conditions.temperature_c, scan.conditions.exposure_us), (Some(31.5), Some(250.0)));
@@ -514,5 +568,44 @@ mod tests {
         sigma.data[2] = f32::NAN;
         io::npy::write_image(&path.join("depth_sigma.npy"), &sigma).expect("writes");
         assert!(Scan::load(&path).is_ok(), "NaN uncertainty where the depth is invalid");
+    }
+
+    #[test]
+    fn raw_frames_written_read_back_as_they_were_and_average_as_on_arrival() {
+        let (w, h) = (8, 6);
+        let intrinsics = Intrinsics { width: w, height: h, fx: 500.0, fy: 500.0, cx: 3.5, cy: 2.5, distortion: BrownConrady::default() };
+        let frames: Vec<RawFrame> = (0..3u16)
+            .map(|k| {
+                let image = |base: u16| Image::new(w, h, (0..(w * h) as u16).map(|i| base + i + k).collect()).expect("size");
+                RawFrame::new(image(1600), image(300), image(900), 0.25e-3, 0.001).expect("a frame")
+            })
+            .collect();
+        let pose = ControllerPose::from_isometry(&Isometry3::translation(1.0, 0.0, 0.9));
+        let conditions = ViewConditions { temperature_c: Some(35.0), exposure_us: Some(1000.0) };
+        let view = ViewMeta { camera_id: "cam1", intrinsics: &intrinsics, pose: &pose, conditions, modulation_hz: &[120e6] };
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("view");
+        write_frames(&path, &view, &frames).expect("writes");
+        let Scan::Camera(scan) = Scan::load(&path).expect("reads") else { panic!("a camera scan") };
+        let ScanData::Frames(back) = &scan.data else { panic!("raw frames") };
+        assert_eq!(back.len(), 3);
+        for (a, b) in back.iter().zip(&frames) {
+            assert_eq!((&a.depth_c16, &a.intensity, &a.confidence), (&b.depth_c16, &b.intensity, &b.confidence));
+            assert_eq!((a.depth_scale_m_per_count, a.depth_offset_m), (0.25e-3, 0.001));
+        }
+        assert_eq!((scan.camera_id.as_deref(), scan.modulation_hz.as_deref()), (Some("cam1"), Some(&[120e6][..])));
+        let config = AcquisitionConfig::default();
+        let on_arrival = crate::acquisition::acquire(&frames, &intrinsics, &config).expect("averages");
+        let from_files = scan.averaged(&config).expect("averages");
+        let bits = |i: &Image<f32>| i.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&from_files.depth_m), bits(&on_arrival.depth_m));
+        assert_eq!(bits(&from_files.depth_sigma_m), bits(&on_arrival.depth_sigma_m));
+        // Frames of another depth scale cannot share one meta.json; no frames, no scan.
+        let mut mixed = frames.clone();
+        mixed[2].depth_scale_m_per_count = 0.5e-3;
+        let err = write_frames(&dir.path().join("mixed"), &view, &mixed).expect_err("mixed scales").to_string();
+        assert!(err.contains("frame 02 has another depth scale"), "{err}");
+        assert!(write_frames(&dir.path().join("none"), &view, &[]).is_err());
+        assert!(!dir.path().join("mixed").exists() && !dir.path().join("none").exists());
     }
 }

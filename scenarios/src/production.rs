@@ -190,7 +190,8 @@ fn produce(
             }
             Instruction::Check { step, thickness, surface } => {
                 bar.set_message(format!("step {}: scan and check", step.name()));
-                let (scan, inspection, data) = scan_and_inspect(station, cell, step, thickness, surface, report)?;
+                let frames_dir = (scenario.outputs.scans && scenario.outputs.scan_frames).then(|| scan_dir(out_dir, step, report.timing.step(step).scans));
+                let (scan, inspection, data) = scan_and_inspect(station, cell, step, thickness, surface, report, frames_dir.as_deref())?;
                 let views = data.len() as f64;
                 let processing = if thickness { THICKNESS_S_PER_VIEW * views } else { 0.0 }
                     + if inspection.surface.is_some() { SURFACE_S_PER_VIEW * views } else { 0.0 };
@@ -623,8 +624,21 @@ fn merge(a: WorkOutcome, b: WorkOutcome) -> WorkOutcome {
     }
 }
 
+/// The directory of the scan number `index` after `step` in a panel's `out_dir`.
+fn scan_dir(out_dir: &Path, step: ProductionStep, index: usize) -> std::path::PathBuf {
+    out_dir.join(format!("scan_{}_{index}", step.name()))
+}
+
+/// The directory of view number `k` (by `camera`) in a scan's directory.
+fn view_dir(scan_dir: &Path, k: usize, camera: &str) -> std::path::PathBuf {
+    scan_dir.join(format!("view_{k:03}_{camera}"))
+}
+
 /// Scans the part after `step` and hands every shot to the GFS as it is taken (only what a
 /// real cell delivers crosses), which averages its frames; then runs the step's checks.
+/// With `frames_dir`, each shot's raw frames are written there first, as the cell's
+/// camera scan directories.
+#[allow(clippy::too_many_arguments)]
 fn scan_and_inspect(
     station: &GfsStation,
     cell: &mut Cell,
@@ -632,6 +646,7 @@ fn scan_and_inspect(
     thickness: bool,
     surface: bool,
     report: &mut Report,
+    frames_dir: Option<&Path>,
 ) -> Result<(ScanOutcome, Inspection, Vec<AveragedView>)> {
     let names: Vec<String> = cell.rig.cameras.iter().map(|c| c.name.clone()).collect();
     let mut data = Vec::new();
@@ -640,7 +655,14 @@ fn scan_and_inspect(
     let scan = cell.scan(step, |shot| {
         let averaging = Instant::now();
         let name = &names[shot.camera];
-        data.push(station.average(cell_data(shot, name)?)?);
+        let delivered = cell_data(shot, name)?;
+        if let Some(dir) = frames_dir {
+            let path = view_dir(dir, data.len(), name);
+            let conditions = gfs::georef::ViewConditions { temperature_c: Some(delivered.temperature_c), exposure_us: Some(delivered.exposure_us) };
+            let view = gfs::scan::ViewMeta { camera_id: name, intrinsics: &delivered.intrinsics, pose: &delivered.pose, conditions, modulation_hz: &delivered.modulation_hz };
+            gfs::scan::write_frames(&path, &view, &delivered.frames).with_context(|| format!("writing the scan {}", path.display()))?;
+        }
+        data.push(station.average(delivered)?);
         averaging_s += averaging.elapsed().as_secs_f64();
         Ok(())
     })?;
@@ -713,12 +735,13 @@ fn score(
         surface_outputs = Some(dir);
     }
     if scenario.outputs.scans {
-        let dir = out_dir.join(format!("scan_{}_{scan_index}", step.name()));
-        for (k, view) in data.iter().enumerate() {
+        let dir = scan_dir(out_dir, step, scan_index);
+        // The raw frames were written as they arrived (`outputs.scan_frames`).
+        for (k, view) in data.iter().enumerate().filter(|_| !scenario.outputs.scan_frames) {
             let conditions = gfs::georef::ViewConditions { temperature_c: Some(view.temperature_c), exposure_us: Some(view.exposure_us) };
-            let path = dir.join(format!("view_{k:03}_{}", view.camera_id));
-            gfs::scan::write_averaged(&path, &view.camera_id, &view.intrinsics, &view.pose, &conditions, &view.modulation_hz, &view.averaged)
-                .with_context(|| format!("writing the scan {}", path.display()))?;
+            let path = view_dir(&dir, k, &view.camera_id);
+            let meta = gfs::scan::ViewMeta { camera_id: &view.camera_id, intrinsics: &view.intrinsics, pose: &view.pose, conditions, modulation_hz: &view.modulation_hz };
+            gfs::scan::write_averaged(&path, &meta, &view.averaged).with_context(|| format!("writing the scan {}", path.display()))?;
         }
         if let Some(script) = script {
             script.push(step, out_dir, &dir, thickness_outputs.as_deref(), surface_outputs.as_deref())?;

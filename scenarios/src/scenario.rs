@@ -764,13 +764,19 @@ pub struct OutputSpec {
     /// Every scan's views as the cell's camera scan directories
     /// (`scan_<step>_<k>/view_<nnn>_<camera>/`: meta.json, pose.json and the averaged
     /// depth, intensity and uncertainty, 3.7 MB a 640 × 480 view), for `gfs thickness --scan` and
-    /// `gfs surface --scan` with the run's `calibration/` files and design exports.
+    /// `gfs surface --scan` with the run's `calibration/` files and design exports, and
+    /// `gfs_checks.sh`, the `gfs` commands that redo the run's checks from them.
     pub scans: bool,
+    /// With `scans`, each view as the camera delivered it instead: its raw frames
+    /// (`frame_<nn>_depth_c16.npy`, `_intensity.npy`, `_confidence.npy`, Coord3D_C16
+    /// counts with meta.json's depth scale and offset; 1.8 MB a 640 × 480 frame, 55 MB a
+    /// view of 30 frames), so that the `gfs` tools also redo the GFS's averaging.
+    pub scan_frames: bool,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { maps: true, clouds: true, models: true, scans: false }
+        Self { maps: true, clouds: true, models: true, scans: false, scan_frames: false }
     }
 }
 
@@ -890,6 +896,9 @@ impl Scenario {
             value,
             valid: valid.to_owned(),
         };
+        if self.outputs.scan_frames && !self.outputs.scans {
+            return Err(err("outputs.scan_frames", "true".into(), "false unless outputs.scans is true (it says how the scans are written)"));
+        }
         let range = |key: &str, v: f64, lo: f64, hi: f64| {
             if v.is_finite() && v >= lo && v <= hi {
                 Ok(())
@@ -1163,6 +1172,11 @@ mod tests {
             let err = Scenario::from_str(&bad, "x.toml", PathBuf::new()).expect_err(key);
             assert!(err.to_string().contains(key), "{err}");
         }
+        // Raw frames say how the scans are written: without scans, an error naming it.
+        let frames = format!("{QUICKSTART}\n[outputs]\nscan_frames = true\n");
+        let err = Scenario::from_str(&frames, "x.toml", PathBuf::new()).expect_err("frames without scans");
+        assert!(err.to_string().contains("outputs.scan_frames"), "{err}");
+        assert!(Scenario::from_str(&format!("{frames}scans = true\n"), "x.toml", PathBuf::new()).is_ok());
         let planted = format!("{QUICKSTART}\n[defects]\nsteps = [\"II\"]\n");
         let s = Scenario::from_str(&planted, "x.toml", PathBuf::new()).expect("a valid [defects] table");
         assert_eq!(s.defects.map(|d| d.steps), Some(vec!["II".to_owned()]));

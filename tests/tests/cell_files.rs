@@ -44,19 +44,23 @@ fn the_gfs_on_a_runs_exported_files_reproduces_its_thickness_and_surface_checks(
     reproduce_from_files(false);
 }
 
-/// The same with the GFS's multipath correction: the scans carry the modulation
-/// frequencies it needs (meta.json's `modulation_mhz`), and `gfs thickness
-/// --multipath-correction` corrects them as the run did.
+/// The same from the raw frames (`outputs.scan_frames`: the GFS's averaging is redone from
+/// files too) with the GFS's multipath correction: the scans carry the modulation
+/// frequencies it needs (meta.json's `modulation_mhz`), and `--multipath-correction`
+/// corrects them as the run did.
 #[test]
-fn the_files_of_a_run_with_the_multipath_correction_reproduce_its_checks_with_the_correction() {
+fn the_raw_frames_of_a_run_with_the_multipath_correction_reproduce_its_checks() {
     reproduce_from_files(true);
 }
 
-/// Runs a reduced quickstart with `multipath_correction` as given, then redoes its step I
-/// checks from its files alone.
-fn reproduce_from_files(multipath_correction: bool) {
+/// Runs a reduced quickstart, its scans written averaged, or (`frames_and_multipath`) as
+/// raw frames with the multipath correction on, then redoes its step I checks from its
+/// files alone.
+fn reproduce_from_files(frames_and_multipath: bool) {
+    let multipath_correction = frames_and_multipath;
     let mut edits = small_panel(&["I"]);
     edits.push(("outputs.scans", toml::Value::Boolean(true)));
+    edits.push(("outputs.scan_frames", toml::Value::Boolean(frames_and_multipath)));
     edits.push(("gfs.multipath_correction", toml::Value::Boolean(multipath_correction)));
     // Patches spoiled after step I, so that its map has undesired regions to reproduce.
     edits.push(("defects.steps", toml::Value::Array(vec!["I".into()])));
@@ -69,6 +73,8 @@ fn reproduce_from_files(multipath_correction: bool) {
     // Only the files: the scan's view directories, the calibration files, the design.
     let scans = entries(&out.join("scan_I_0"), None);
     assert!(!scans.is_empty() && scans.len().is_multiple_of(4), "the four cameras' views: {scans:?}");
+    let raw = scans.iter().all(|v| v.join("frame_00_depth_c16.npy").is_file() && !v.join("depth.npy").exists());
+    assert_eq!(raw, frames_and_multipath, "raw frames only with outputs.scan_frames");
     let calibrations = CalibrationSet::read(&entries(&out.join("calibration"), Some("json"))).expect("calibration files");
     let views = gfs::scan::load_views(&scans, &calibrations, &LoadOptions { multipath_correction, ..LoadOptions::default() }).expect("the scans");
     let design = DesignMesh::from_file(&out.join("design_gfrc.stl")).expect("the design export");
