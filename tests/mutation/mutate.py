@@ -166,6 +166,17 @@ def build_templates(root: Path, bins: Path, reference: Path):
     export_thickness = [gfs, "thickness", "--scan", *views, "--design", "design_gfrc.stl", "--calibration", *calibrations,
                         "--low", "-2", "--high", "4", "--cell-mm", "5", "--wet", "--out", "o"]
 
+    # The same export as the camera delivered it (raw frames), checked with the multipath
+    # correction, which reads each view's modulation frequencies from its meta.json.
+    frames = root / "export_frames"
+    subprocess.run([spraycell, "run", "--out", str(frames), "--set", "outputs.scans=true", "--set", "outputs.scan_frames=true",
+                    "--set", "gfs.multipath_correction=true", "--set", 'strategy.steps=["I"]', "--set", "scan.frames=3",
+                    "--set", "classifiers.manual_samples=6", "--set", "classifiers.search_iterations=1",
+                    "--set", "outputs.maps=false", "--set", "outputs.clouds=false"], check=True, capture_output=True)
+    frame_views = sorted(str(p.relative_to(frames)) for p in (frames / "scan_I_0").iterdir())
+    frames_thickness = [gfs, "thickness", "--scan", *frame_views, "--design", "design_gfrc.stl", "--calibration", *calibrations,
+                        "--low", "-2", "--high", "4", "--cell-mm", "5", "--wet", "--multipath-correction", "--out", "o"]
+
     # Robot, scene, scenario and sweep files from the repository.
     files = root / "files"
     files.mkdir()
@@ -192,11 +203,13 @@ def build_templates(root: Path, bins: Path, reference: Path):
         ("surface model", model, "model.json", False, classify, 60),
         ("reflectance image", model, "img0/reflectance.npy", True, classify, 60),
         ("label image", model, "labels.npy", True, train, 60),
-        ("exported intensity", export, "scan_I_0/view_00_cam0/intensity.npy", True, surface, 60),
-        ("exported depth uncertainty", export, "scan_I_0/view_00_cam0/depth_sigma.npy", True, export_thickness, 60),
+        ("exported intensity", export, "scan_I_0/view_000_cam0/intensity.npy", True, surface, 60),
+        ("exported depth uncertainty", export, "scan_I_0/view_000_cam0/depth_sigma.npy", True, export_thickness, 60),
         ("reflectance calibration", export, "calibration/reflectance_cam0.json", False, surface, 60),
         ("deposition calibration", export, "calibration/deposition.json", False, export_thickness, 60),
         ("exported model", export, "models/classifier_I.json", False, surface, 60),
+        ("exported raw depth frame", frames, "scan_I_0/view_000_cam0/frame_01_depth_c16.npy", True, frames_thickness, 60),
+        ("exported meta.json (multipath)", frames, "scan_I_0/view_000_cam0/meta.json", False, frames_thickness, 60),
         ("URDF (fk)", files, "robot.urdf", False, [spraycell, "robot", "fk", "--joints", "0.1,0.2,0.3,0.4,0.5,0.6"] + urdf, 30),
         ("URDF (ik)", files, "robot.urdf", False, [spraycell, "robot", "ik", "--position", "1.5,0,1", "--quaternion", "0,1,0,0"] + urdf, 30),
         ("scene file", files, "scene.toml", False, [spraycell, "render", "scene.toml", "--out", "o"], 60),
