@@ -650,24 +650,29 @@ fn scan_and_inspect(
 ) -> Result<(ScanOutcome, Inspection, Vec<AveragedView>)> {
     let names: Vec<String> = cell.rig.cameras.iter().map(|c| c.name.clone()).collect();
     let mut data = Vec::new();
-    let mut averaging_s = 0.0;
+    let (mut averaging_s, mut writing_s) = (0.0, 0.0);
     let start = Instant::now();
     let scan = cell.scan(step, |shot| {
         let averaging = Instant::now();
         let name = &names[shot.camera];
         let delivered = cell_data(shot, name)?;
+        let mut written_s = 0.0;
         if let Some(dir) = frames_dir {
+            let writing = Instant::now();
             let path = view_dir(dir, data.len(), name);
             let conditions = gfs::georef::ViewConditions { temperature_c: Some(delivered.temperature_c), exposure_us: Some(delivered.exposure_us) };
             let view = gfs::scan::ViewMeta { camera_id: name, intrinsics: &delivered.intrinsics, pose: &delivered.pose, conditions, modulation_hz: &delivered.modulation_hz };
             gfs::scan::write_frames(&path, &view, &delivered.frames).with_context(|| format!("writing the scan {}", path.display()))?;
+            written_s = writing.elapsed().as_secs_f64();
         }
         data.push(station.average(delivered)?);
-        averaging_s += averaging.elapsed().as_secs_f64();
+        averaging_s += averaging.elapsed().as_secs_f64() - written_s;
+        writing_s += written_s;
         Ok(())
     })?;
     let t = report.timing.step(step);
-    t.acquisition_wall_s += start.elapsed().as_secs_f64() - averaging_s;
+    // The simulator's frames: the scan's wall time but the GFS's averaging and the export.
+    t.acquisition_wall_s += start.elapsed().as_secs_f64() - averaging_s - writing_s;
     t.averaging_wall_s += averaging_s;
     let surface = surface && !station.models.is_empty();
     let inspection = station.inspect(step, &data, thickness, surface)?;
