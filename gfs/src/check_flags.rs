@@ -548,9 +548,17 @@ mod tests {
         let mut settings = run_like(1);
         settings.cell_m = f64::NAN;
         assert!(matches!(ThicknessFlags::for_settings(&settings), Err(FlagError::NotFinite { flag: "--cell-mm", .. })));
-        let mut settings = run_like(1);
-        settings.fusion.max_incidence_rad = 1.3;
-        assert!(matches!(ThicknessFlags::for_settings(&settings), Ok(_) | Err(FlagError::Inexact { flag: "--max-incidence-deg", .. })));
+        // An angle in radians gets the degrees that convert to it bit for bit, or an error:
+        // every one that came from degrees (as a scenario's do) gets them.
+        for k in 0..1000u32 {
+            let from_degrees = (f64::from(k) * 0.0901).to_radians();
+            let deg = degrees("--wet-cone-deg", from_degrees).expect("from degrees");
+            assert_eq!(deg.to_radians().to_bits(), from_degrees.to_bits());
+            let any = 1e-3 * f64::from(k) + 0.1234567;
+            if let Ok(deg) = degrees("--wet-cone-deg", any) {
+                assert_eq!(deg.to_radians().to_bits(), any.to_bits());
+            }
+        }
     }
 
     #[test]
