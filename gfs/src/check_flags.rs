@@ -12,8 +12,9 @@
 //! Lengths and areas are given in millimetres ([`Millimetres`], [`SquareMillimetres`])
 //! and read by moving the decimal point, not by multiplying by 1e-3: `68.2` mm is the
 //! double nearest 0.0682 m, as a scenario file's `0.0682` is, and every length in metres
-//! has a millimetre text that reads back to it (a product with 1e-3 misses about one
-//! double in a hundred).
+//! has a millimetre text that reads back to it. A product with 1e-3 has none for 2.3 % of
+//! lengths (4.3 % of areas with 1e-6): no double `x` gives `x * 1e-3` equal to them
+//! (200 000 values each, log-uniform over 0.1 mm – 1 m and 0.1 mm² – 0.1 m², 2026-12-25).
 
 use thiserror::Error;
 

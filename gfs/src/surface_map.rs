@@ -267,6 +267,9 @@ pub const SMALL_UNDESIRED_COLOUR: [u8; 3] = [250, 160, 140];
 /// Undesired cells of a region to work again.
 pub const UNDESIRED_COLOUR: [u8; 3] = [170, 20, 20];
 
+/// The files [`write_outputs`] writes into its directory, together.
+pub const OUTPUT_FILES: [&str; 3] = ["quality.ply", "quality.png", "summary.json"];
+
 /// Writes the map of `grid` into `dir` as the files handed on to the cell: `quality.ply`
 /// (one point per design cell at its design point, robot base frame; fields `label` (0
 /// not judged or not seen, 1 desired, 2 undesired), `region` (index into the summary's
@@ -311,10 +314,11 @@ pub fn write_outputs(dir: &Path, grid: &DesignGrid, map: &SurfaceMap) -> Result<
         regions: map.regions.clone(),
     };
     let json = serde_json::to_vec_pretty(&summary).map_err(|e| IoError::format(dir.join("summary.json"), e.to_string()))?;
-    io::write_together(dir, &["quality.ply", "quality.png", "summary.json"], |staging| {
-        io::ply::write_binary(&staging.join("quality.ply"), &cloud)?;
-        io::png16::write_rgb8(&staging.join("quality.png"), &image)?;
-        io::write_atomic(&staging.join("summary.json"), |w| std::io::Write::write_all(w, &json))
+    let [ply, png, summary_json] = OUTPUT_FILES;
+    io::write_together(dir, &OUTPUT_FILES, |staging| {
+        io::ply::write_binary(&staging.join(ply), &cloud)?;
+        io::png16::write_rgb8(&staging.join(png), &image)?;
+        io::write_atomic(&staging.join(summary_json), |w| std::io::Write::write_all(w, &json))
     })?;
     Ok(summary)
 }

@@ -24,9 +24,6 @@ pub const SCRIPT: &str = "gfs_checks.sh";
 /// The directory (in the run's) into which the script writes what it redoes.
 const REDO_DIR: &str = "gfs_checks";
 
-/// The files each check writes, compared one by one.
-const THICKNESS_FILES: [&str; 3] = ["thickness.ply", "thickness.png", "summary.json"];
-const SURFACE_FILES: [&str; 3] = ["quality.ply", "quality.png", "summary.json"];
 
 /// The checks of a run, collected as they are made, written as a script at the end.
 pub struct CheckScript {
@@ -77,15 +74,12 @@ impl CheckScript {
             let r = p.strip_prefix(&self.root).with_context(|| format!("{} lies outside the run's directory {}", p.display(), self.root.display()))?;
             Ok(quote(&r.display().to_string()))
         };
-        let design = rel(&panel_dir.join(match step {
-            ProductionStep::I | ProductionStep::II => "design_gfrc.stl",
-            ProductionStep::III | ProductionStep::IV => "design_total.stl",
-        }))?;
+        let design = rel(&panel_dir.join(crate::production::design_file(step)))?;
         let inputs = format!("--scan {}/view_* --design {design} --calibration calibration/*.json", rel(scan_dir)?);
         if let Some(outputs) = thickness {
             let (run, redo) = (rel(outputs)?, format!("{REDO_DIR}/{}", rel(outputs)?));
             let flags = self.thickness.args().join(" ");
-            self.body += &format!("\n# step {}: thickness\n\"$GFS\" thickness {inputs} {flags} --out {redo} > /dev/null\ncompare {run} {redo} {}\n", step.name(), THICKNESS_FILES.join(" "));
+            self.body += &format!("\n# step {}: thickness\n\"$GFS\" thickness {inputs} {flags} --out {redo} > /dev/null\ncompare {run} {redo} {}\n", step.name(), gfs::thickness::OUTPUT_FILES.join(" "));
             self.checks += 1;
         }
         if let (Some(outputs), Some(checked)) = (surface, step.surface_check()) {
@@ -93,7 +87,7 @@ impl CheckScript {
             match self.models.iter().find(|(s, _)| *s == checked) {
                 Some((_, Some(model))) => {
                     let flags = self.surface.args().join(" ");
-                    self.body += &format!("\n# step {}: surface\n\"$GFS\" surface {inputs} --model {} {flags} --out {redo} > /dev/null\ncompare {run} {redo} {}\n", step.name(), quote(&model.display().to_string()), SURFACE_FILES.join(" "));
+                    self.body += &format!("\n# step {}: surface\n\"$GFS\" surface {inputs} --model {} {flags} --out {redo} > /dev/null\ncompare {run} {redo} {}\n", step.name(), quote(&model.display().to_string()), gfs::surface_map::OUTPUT_FILES.join(" "));
                     self.checks += 1;
                 }
                 _ => self.body += &format!("\n# step {}: surface: not redone, the run did not write its classifier (outputs.models = false)\n", step.name()),

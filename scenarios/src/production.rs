@@ -485,7 +485,17 @@ fn designs(scenario: &Scenario, cell: &Cell, out_dir: &Path) -> Result<(Design, 
         let grid = DesignGrid::new(&mesh, scenario.design.check_cell_m)?;
         Ok(Design { mesh, grid })
     };
-    Ok((design(DesignStage::Gfrc, "design_gfrc.stl")?, design(DesignStage::Total, "design_total.stl")?))
+    Ok((design(DesignStage::Gfrc, design_file(ProductionStep::I))?, design(DesignStage::Total, design_file(ProductionStep::IV))?))
+}
+
+/// The name of the design export that the checks of `step` compare with (in a panel's
+/// directory): the surface after the GFRC layer for I and II, the finished part's for III
+/// and IV (as [`GfsStation::design`]).
+pub fn design_file(step: ProductionStep) -> &'static str {
+    match step {
+        ProductionStep::I | ProductionStep::II => "design_gfrc.stl",
+        ProductionStep::III | ProductionStep::IV => "design_total.stl",
+    }
 }
 
 /// The manual samples, rendered and labelled for training.

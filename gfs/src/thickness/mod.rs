@@ -22,4 +22,4 @@ pub use check::{
     Action, CheckMode, ClassAreas, Decision, Region, ThicknessClass, ThicknessConfig, ThicknessError,
     ThicknessReport, check_deviation, check_layer,
 };
-pub use output::{OutputError, SUMMARY_VERSION, Summary, write_outputs};
+pub use output::{OUTPUT_FILES, OutputError, SUMMARY_VERSION, Summary, write_outputs};

@@ -86,6 +86,9 @@ impl Summary {
     }
 }
 
+/// The files [`write_outputs`] writes into its directory, together.
+pub const OUTPUT_FILES: [&str; 3] = ["thickness.ply", "thickness.png", "summary.json"];
+
 /// Writes `dir/thickness.ply` (one point per design cell: the measured surface where
 /// observed, the design point where not; fields `deviation_mm`, `class` (codes of
 /// [`ThicknessClass`](super::ThicknessClass)), `observations`, `incidence_deg`,
@@ -138,10 +141,11 @@ pub fn write_outputs(
     let json = serde_json::to_vec_pretty(&summary)
         .map_err(|e| IoError::format(dir.join("summary.json"), e.to_string()))?;
 
-    io::write_together(dir, &["thickness.ply", "thickness.png", "summary.json"], |staging| {
-        io::ply::write_binary(&staging.join("thickness.ply"), &cloud)?;
-        io::png16::write_rgb8(&staging.join("thickness.png"), &image)?;
-        io::write_atomic(&staging.join("summary.json"), |w| std::io::Write::write_all(w, &json))
+    let [ply, png, summary_json] = OUTPUT_FILES;
+    io::write_together(dir, &OUTPUT_FILES, |staging| {
+        io::ply::write_binary(&staging.join(ply), &cloud)?;
+        io::png16::write_rgb8(&staging.join(png), &image)?;
+        io::write_atomic(&staging.join(summary_json), |w| std::io::Write::write_all(w, &json))
     })?;
     Ok(summary)
 }
