@@ -35,7 +35,7 @@ use gfs::depth_compensation::{DepthCompensation, DepthFitConfig, DepthFitReport,
 use gfs::hand_eye::{HandEyeCalibration, PointObservation};
 use gfs::sphere::SphereFit;
 use gfs::features::{FeatureImage, Method, compute_features};
-use gfs::georef::{CameraModel, ViewConditions, georeference};
+use gfs::georef::{CameraModel, georeference};
 use gfs::image::Image;
 use gfs::model_file::SurfaceModel;
 use gfs::reflectance::{ReflectanceCalibration, ReflectanceCapture, ReflectanceFitConfig};
@@ -665,8 +665,7 @@ pub fn features_of(camera: &CameraModel, data: &CellData, radius_m: f64, wet_min
     let averaged = gfs::acquisition::acquire(&data.frames, &data.intrinsics, &AcquisitionConfig::default())
         .context("averaging the frames")?;
     let base_from_tool0 = data.pose.base_from_tool0().context("the reported pose")?;
-    let conditions = ViewConditions { temperature_c: Some(data.temperature_c), exposure_us: Some(data.exposure_us) };
-    let view = georeference(camera, &averaged, &base_from_tool0, &conditions).context("georeferencing")?;
+    let view = georeference(camera, &averaged, &base_from_tool0, &data.conditions()).context("georeferencing")?;
     let scan_buf = view.surface_scan().context("the view for the surface features")?;
     let scan = scan_buf.as_scan();
     let mut images = compute_features(&scan, &[radius_m], Method::Fast).context("computing features")?;

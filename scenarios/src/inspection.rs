@@ -18,6 +18,7 @@ use gfs::design_grid::DesignGrid;
 use gfs::frame::RawFrame;
 use gfs::fusion::{self, FusedSurface, FusionConfig};
 use gfs::georef::{CameraModel, GeoView, ViewConditions, georeference};
+use gfs::scan::ViewMeta;
 use gfs::image::Image;
 use gfs::model_file::SurfaceModel;
 use gfs::pose::ControllerPose;
@@ -45,6 +46,18 @@ pub struct CellData {
     pub temperature_c: f64,
     /// The modulation frequencies of the operating mode the camera reports, Hz.
     pub modulation_hz: Vec<f64>,
+}
+
+impl CellData {
+    /// The acquisition's conditions, as the calibrations need them.
+    pub fn conditions(&self) -> ViewConditions {
+        ViewConditions { temperature_c: Some(self.temperature_c), exposure_us: Some(self.exposure_us) }
+    }
+
+    /// What the view's camera scan directory says about it (`gfs::scan::write_frames`).
+    pub fn scan_meta(&self) -> ViewMeta<'_> {
+        ViewMeta { camera_id: &self.camera_id, intrinsics: &self.intrinsics, pose: &self.pose, conditions: self.conditions(), modulation_hz: &self.modulation_hz }
+    }
 }
 
 /// Converts one simulated shot into what a real cell would deliver: frames, reported
@@ -111,6 +124,16 @@ pub struct AveragedView {
 }
 
 impl AveragedView {
+    /// The acquisition's conditions, as the calibrations need them.
+    pub fn conditions(&self) -> ViewConditions {
+        ViewConditions { temperature_c: Some(self.temperature_c), exposure_us: Some(self.exposure_us) }
+    }
+
+    /// What the view's camera scan directory says about it (`gfs::scan::write_averaged`).
+    pub fn scan_meta(&self) -> ViewMeta<'_> {
+        ViewMeta { camera_id: &self.camera_id, intrinsics: &self.intrinsics, pose: &self.pose, conditions: self.conditions(), modulation_hz: &self.modulation_hz }
+    }
+
     /// The share of the view's pixels that are valid after averaging.
     pub fn valid_fraction(&self) -> f64 {
         self.averaged.stats.valid_pixels as f64 / (self.intrinsics.width * self.intrinsics.height).max(1) as f64
@@ -231,11 +254,7 @@ impl GfsStation {
                     bail!("camera {} reports intrinsics that differ from the GFS's calibration", d.camera_id);
                 }
                 let base_from_tool0 = d.pose.base_from_tool0().context("the reported pose")?;
-                let conditions = ViewConditions {
-                    temperature_c: Some(d.temperature_c),
-                    exposure_us: Some(d.exposure_us),
-                };
-                georeference(camera, &d.averaged, &base_from_tool0, &conditions)
+                georeference(camera, &d.averaged, &base_from_tool0, &d.conditions())
                     .with_context(|| format!("georeferencing camera {}", d.camera_id))
             })
             .collect()

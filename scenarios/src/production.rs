@@ -670,9 +670,7 @@ fn scan_and_inspect(
         if let Some(dir) = frames_dir {
             let writing = Instant::now();
             let path = view_dir(dir, data.len(), name);
-            let conditions = gfs::georef::ViewConditions { temperature_c: Some(delivered.temperature_c), exposure_us: Some(delivered.exposure_us) };
-            let view = gfs::scan::ViewMeta { camera_id: name, intrinsics: &delivered.intrinsics, pose: &delivered.pose, conditions, modulation_hz: &delivered.modulation_hz };
-            gfs::scan::write_frames(&path, &view, &delivered.frames).with_context(|| format!("writing the scan {}", path.display()))?;
+            gfs::scan::write_frames(&path, &delivered.scan_meta(), &delivered.frames).with_context(|| format!("writing the scan {}", path.display()))?;
             written_s = writing.elapsed().as_secs_f64();
         }
         data.push(station.average(delivered)?);
@@ -753,10 +751,8 @@ fn score(
         let dir = scan_dir(out_dir, step, scan_index);
         // The raw frames were written as they arrived (`outputs.scan_frames`).
         for (k, view) in data.iter().enumerate().filter(|_| !scenario.outputs.scan_frames) {
-            let conditions = gfs::georef::ViewConditions { temperature_c: Some(view.temperature_c), exposure_us: Some(view.exposure_us) };
             let path = view_dir(&dir, k, &view.camera_id);
-            let meta = gfs::scan::ViewMeta { camera_id: &view.camera_id, intrinsics: &view.intrinsics, pose: &view.pose, conditions, modulation_hz: &view.modulation_hz };
-            gfs::scan::write_averaged(&path, &meta, &view.averaged).with_context(|| format!("writing the scan {}", path.display()))?;
+            gfs::scan::write_averaged(&path, &view.scan_meta(), &view.averaged).with_context(|| format!("writing the scan {}", path.display()))?;
         }
         if let Some(script) = script {
             script.push(step, out_dir, &dir, thickness_outputs.as_deref(), surface_outputs.as_deref())?;
