@@ -143,6 +143,26 @@ impl AveragedFrame {
     }
 }
 
+/// [`acquire`] for a view of the part: frames without a single valid pixel (a camera that
+/// saw nothing of the part from this pose) give a view whose every pixel is invalid, which
+/// adds nothing to a check, instead of [`AcquisitionError::AllInvalid`]. The scan's other
+/// views then have to cover the part; a check reports what none of them observed, and the
+/// closed loop judges a camera blind when none of its views has usable data. Every other
+/// error is [`acquire`]'s.
+pub fn acquire_view(
+    frames: &[RawFrame],
+    intrinsics: &Intrinsics,
+    config: &AcquisitionConfig,
+) -> Result<AveragedFrame, AcquisitionError> {
+    match acquire(frames, intrinsics, config) {
+        Err(AcquisitionError::AllInvalid { .. }) => {
+            let (w, h) = (intrinsics.width, intrinsics.height);
+            Ok(AveragedFrame::from_depth(Image { width: w, height: h, data: vec![f32::NAN; w * h] }, 0.0, None))
+        }
+        other => other,
+    }
+}
+
 /// Averages `frames` of one pose, masks invalid and low-confidence samples, rejects
 /// temporal outliers and removes flying pixels. The frames must match `intrinsics` in size.
 pub fn acquire(

@@ -268,7 +268,8 @@ impl GeoView {
     }
 }
 
-/// Averages raw frames of one pose and georeferences the result: the in-process entry
+/// Averages raw frames of one pose ([`acquisition::acquire_view`]: frames without a valid
+/// pixel give a view without points) and georeferences the result: the in-process entry
 /// point from what a camera driver and the controller deliver.
 pub fn georeference_frames(
     camera: &CameraModel,
@@ -277,7 +278,7 @@ pub fn georeference_frames(
     conditions: &ViewConditions,
     acquisition: &AcquisitionConfig,
 ) -> Result<GeoView, GeorefError> {
-    let averaged = acquisition::acquire(frames, &camera.intrinsics, acquisition)
+    let averaged = acquisition::acquire_view(frames, &camera.intrinsics, acquisition)
         .map_err(|source| GeorefError::Acquisition { camera_id: camera.camera_id.clone(), cause: source })?;
     georeference(camera, &averaged, base_from_tool0, conditions)
 }

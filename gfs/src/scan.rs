@@ -322,7 +322,9 @@ pub struct LoadOptions {
 
 /// Loads scans and georeferences them with the cameras' calibrations: camera scans get
 /// their camera model from `calibrations` (by `camera_id`, or the only hand–eye camera),
-/// PLY clouds are used as they are.
+/// PLY clouds are used as they are. A camera scan without a single valid pixel (raw frames
+/// as [`crate::acquisition::acquire_view`] averages them, or an averaged depth that is
+/// invalid throughout) is a view without points, with a warning, as in the closed loop.
 pub fn load_views(paths: &[PathBuf], calibrations: &CalibrationSet, options: &LoadOptions) -> Result<Vec<GeoView>, ScanError> {
     let mut models: Vec<(CameraModel, Option<Vec<f64>>)> = Vec::new();
     let mut views = Vec::with_capacity(paths.len());
@@ -370,7 +372,14 @@ pub fn load_views(paths: &[PathBuf], calibrations: &CalibrationSet, options: &Lo
                         models.len() - 1
                     }
                 };
-                views.push(scan.georeference(&models[index].0, &options.acquisition)?);
+                let view = scan.georeference(&models[index].0, &options.acquisition)?;
+                if view.valid_count() == 0 {
+                    tracing::warn!(
+                        "scan {}: not a single valid pixel (each below the confidence threshold or without enough valid frames); the view adds nothing to the check",
+                        path.display()
+                    );
+                }
+                views.push(view);
             }
         }
     }
@@ -607,5 +616,34 @@ mod tests {
         assert!(err.contains("frame 02 has another depth scale"), "{err}");
         assert!(write_frames(&dir.path().join("none"), &view, &[]).is_err());
         assert!(!dir.path().join("mixed").exists() && !dir.path().join("none").exists());
+    }
+
+    #[test]
+    fn raw_frames_without_a_valid_pixel_are_a_view_without_points() {
+        // A camera that saw nothing from this pose: every sample below the confidence
+        // threshold. The averaging alone refuses it; as a view of the part it adds nothing,
+        // as the closed loop keeps it (`acquisition::acquire_view`).
+        let (w, h) = (8, 6);
+        let intrinsics = Intrinsics { width: w, height: h, fx: 500.0, fy: 500.0, cx: 3.5, cy: 2.5, distortion: BrownConrady::default() };
+        let image = |v: u16| Image::new(w, h, vec![v; w * h]).expect("size");
+        let frames: Vec<RawFrame> = (0..3).map(|_| RawFrame::new(image(1600), image(300), image(0), 0.25e-3, 0.0).expect("a frame")).collect();
+        let pose = ControllerPose::from_isometry(&Isometry3::translation(1.0, 0.0, 0.9));
+        let conditions = ViewConditions { temperature_c: None, exposure_us: None };
+        let view = ViewMeta { camera_id: "cam0", intrinsics: &intrinsics, pose: &pose, conditions, modulation_hz: &[] };
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("view");
+        write_frames(&path, &view, &frames).expect("writes");
+        let Scan::Camera(scan) = Scan::load(&path).expect("reads") else { panic!("a camera scan") };
+        let config = AcquisitionConfig::default();
+        let err = scan.averaged(&config).expect_err("nothing to average").to_string();
+        assert!(err.contains("all 48 pixels are invalid"), "{err}");
+        let camera = CameraModel::new("cam0", intrinsics, Isometry3::identity()).expect("a camera");
+        let geo = scan.georeference(&camera, &config).expect("an empty view");
+        assert_eq!(geo.valid_count(), 0);
+        assert_eq!(geo.organized, Some((w, h)));
+        // Frames whose samples are all valid give a view of every pixel.
+        let seen: Vec<RawFrame> = (0..3).map(|_| RawFrame::new(image(1600), image(300), image(900), 0.25e-3, 0.0).expect("a frame")).collect();
+        let geo = georef::georeference_frames(&camera, &seen, &Isometry3::identity(), &conditions, &config).expect("a view");
+        assert_eq!(geo.valid_count(), w * h);
     }
 }

@@ -209,17 +209,11 @@ impl GfsStation {
     }
 
     /// Averages the frames of one view as they arrive (pipeline step a). A view without a
-    /// single valid pixel is kept, empty, so that a scan's views stay aligned with its
-    /// shots; `sensor_problem` judges the camera.
+    /// single valid pixel is kept, empty ([`acquisition::acquire_view`]), so that a scan's
+    /// views stay aligned with its shots; `sensor_problem` judges the camera.
     pub fn average(&self, data: CellData) -> Result<AveragedView> {
-        let (w, h) = (data.intrinsics.width, data.intrinsics.height);
-        let averaged = match acquisition::acquire(&data.frames, &data.intrinsics, &self.acquisition) {
-            Err(acquisition::AcquisitionError::AllInvalid { .. }) => {
-                let empty = Image::new(w, h, vec![f32::NAN; w * h]).context("an empty view")?;
-                AveragedFrame::from_depth(empty, 0.0, None)
-            }
-            other => other.with_context(|| format!("averaging the frames of camera {}", data.camera_id))?,
-        };
+        let averaged = acquisition::acquire_view(&data.frames, &data.intrinsics, &self.acquisition)
+            .with_context(|| format!("averaging the frames of camera {}", data.camera_id))?;
         Ok(AveragedView {
             camera_id: data.camera_id,
             averaged,

@@ -116,6 +116,33 @@ fn thickness_writes_the_map_the_heat_map_and_the_summary() {
     assert_eq!(leftovers.len(), 3, "{leftovers:?}");
 }
 
+#[test]
+fn a_scan_without_a_valid_pixel_adds_nothing_and_is_named_in_a_warning() {
+    // A camera that saw nothing from one pose: every sample below the confidence
+    // threshold. The check is the one without that scan, as the closed loop's would be.
+    let s = setup();
+    let blind = s.root.join("blind");
+    write_scan(&blind, &scene::stations()[0], 7);
+    for i in 0..4 {
+        let path = blind.join(format!("frame_{i:02}_confidence.npy"));
+        let mut confidence: gfs::image::Image<u16> = io::npy::read_image(&path).expect("read");
+        confidence.data.fill(0);
+        io::npy::write_image(&path, &confidence).expect("write");
+    }
+    let design = s.root.join("design.obj");
+    let (with, without) = (s.root.join("with"), s.root.join("without"));
+    let mut scans = s.scans.clone();
+    scans.push(blind.clone());
+    let result = thickness(&s, &scans, &with, &design);
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert!(result.status.success(), "{stderr}");
+    assert!(stderr.contains(&format!("scan {}: not a single valid pixel", blind.display())) && !stderr.contains('\u{1b}'), "{stderr:?}");
+    assert!(thickness(&s, &s.scans, &without, &design).status.success());
+    for file in gfs::thickness::OUTPUT_FILES {
+        assert_eq!(std::fs::read(with.join(file)).expect("read"), std::fs::read(without.join(file)).expect("read"), "{file} differs");
+    }
+}
+
 /// Runs `gfs thickness` expecting failure; checks the message and that nothing was written.
 fn fails(s: &Setup, scans: &[PathBuf], design: &Path, needle: &str) {
     let out = s.root.join(format!("out_{}", needle.replace(|c: char| !c.is_alphanumeric(), "_")));
