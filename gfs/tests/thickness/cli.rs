@@ -263,13 +263,15 @@ fn bad_input_fails_with_a_clear_message_and_writes_nothing() {
     write_scan(&wrong, &scene::stations()[0], 1);
     std::fs::write(wrong.join("meta.json"), meta).expect("write");
     fails(&s, &[wrong], &design, "meta.json says");
-    // All-invalid frames.
+    // All-invalid frames: the view adds nothing (a warning names it), so a check of that
+    // view alone has no observation.
     let invalid = s.root.join("invalid");
     write_scan(&invalid, &scene::stations()[0], 1);
     for i in 0..4 {
         io::npy::write_image(&invalid.join(format!("frame_{i:02}_depth_c16.npy")), &gfs::image::Image::filled(320, 240, 0u16)).expect("write");
     }
-    fails(&s, &[invalid], &design, "all 76800 pixels are invalid");
+    fails(&s, std::slice::from_ref(&invalid), &design, &format!("scan {}: not a single valid pixel", invalid.display()));
+    fails(&s, &[invalid], &design, "no observation of the 1 scans lies on the design surface (0 offered");
     // An empty and a degenerate mesh.
     let empty = s.root.join("empty.obj");
     std::fs::write(&empty, "# nothing\n").expect("write");
