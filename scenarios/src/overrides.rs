@@ -4,7 +4,9 @@
 //!
 //! A key is a dotted path into the scenario's TOML ([`KeyPath`]); the value is TOML
 //! (`10`, `0.35`, `true`, `[1.0, 1.0]`, `"naive"`), and a value that is not valid TOML is
-//! taken as a string, so `--set strategy.kind=naive` needs no quotes. A key the file sets
+//! taken as a string, so `--set strategy.kind=naive` needs no quotes; one made only of a
+//! number's characters that TOML cannot read (`1e400`, `0.3.1`) is an error with TOML's
+//! reason. A key the file sets
 //! keeps its type (an integer becomes a float where the file has a float); a key the file
 //! leaves to its default is created, and the scenario is then read as any file is, so an
 //! unknown key or a value out of range is an error that names the key. The report records
@@ -63,11 +65,16 @@ impl FromStr for Override {
         if value.is_empty() {
             return Err(syntax("the value is empty"));
         }
-        let value = format!("value = {value}")
-            .parse::<toml::Table>()
-            .ok()
-            .and_then(|mut table| table.remove("value"))
-            .unwrap_or_else(|| toml::Value::String(value.to_owned()));
+        let value = match format!("value = {value}").parse::<toml::Table>() {
+            Ok(mut table) => table.remove("value").unwrap_or_else(|| toml::Value::String(value.to_owned())),
+            // What is made of a number's characters is meant as one (`1e400`, `0.3.1`):
+            // TOML's reason, not a bare-word string that fails later for its type. A path
+            // such as `../models/a.json` stays a string.
+            Err(e) if value.chars().any(|c| c.is_ascii_digit()) && value.chars().all(|c| c.is_ascii_digit() || matches!(c, '+' | '-' | '.' | 'e' | 'E' | '_')) => {
+                return Err(syntax(&format!("{value} is not a number TOML reads: {}", e.message().trim())));
+            }
+            Err(_) => toml::Value::String(value.to_owned()),
+        };
         Self::new(key.trim(), value)
     }
 }
@@ -105,12 +112,13 @@ mod tests {
         assert_eq!(parse("mould.size_m=[1.0, 1]").value, toml::Value::Array(vec![1.0.into(), 1.into()]));
         assert_eq!(parse("strategy.kind=naive").value, toml::Value::String("naive".into()));
         assert_eq!(parse("strategy.kind=\"naive\"").value, toml::Value::String("naive".into()));
+        assert_eq!(parse("classifiers.models.I=../a/models/classifier_I.json").value, toml::Value::String("../a/models/classifier_I.json".into()));
         assert_eq!(parse("scan.frames=10").to_string(), "scan.frames = 10");
     }
 
     #[test]
     fn malformed_arguments_are_errors_that_quote_them() {
-        for text in ["scan.frames", "scan.frames=", "=10", "scan..frames=10", "scan frames=10"] {
+        for text in ["scan.frames", "scan.frames=", "=10", "scan..frames=10", "scan frames=10", "scan.standoff_m=1e400", "scan.overlap=0.3.1"] {
             let err = text.parse::<Override>().expect_err(text);
             assert!(matches!(err, OverrideError::Syntax { .. }), "{text}: {err}");
             assert!(err.to_string().contains("KEY=VALUE"), "{err}");
