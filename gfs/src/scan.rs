@@ -375,7 +375,7 @@ pub fn load_views(paths: &[PathBuf], calibrations: &CalibrationSet, options: &Lo
                 let view = scan.georeference(&models[index].0, &options.acquisition)?;
                 if view.valid_count() == 0 {
                     tracing::warn!(
-                        "scan {}: not a single valid pixel (each below the confidence threshold or without enough valid frames); the view adds nothing to the check",
+                        "scan {}: not a single valid pixel; the view adds nothing to the check",
                         path.display()
                     );
                 }
