@@ -759,11 +759,15 @@ fn score(
         }
     }
     if let Some(checked) = step.surface_check().filter(|_| inspection.surface.is_some()) {
+        // The annotation noise's stream is named by the step and the check's index within
+        // it, not by the clock: variants of a scenario that take other times (a scan plan,
+        // a speed) are then scored against the same draw (common random numbers), and so
+        // are the flat and irregular panels of one seed.
         let labels = sim::professional::judge(
             &cell.material,
             professional_step(checked),
             &scenario.classifiers.manual.judgement,
-            &mut sim::rng::component_rng(scenario.scenario.seed, &format!("judge-{}-{}", step.name(), cell.clock_s)),
+            &mut sim::rng::component_rng(scenario.scenario.seed, &format!("judge-{}-{scan_index}", step.name())),
         )
         .context("the professional's judgement")?;
         let sample_set = match scenario.mould.kind {
