@@ -761,8 +761,8 @@ fn score(
     if let Some(checked) = step.surface_check().filter(|_| inspection.surface.is_some()) {
         // The annotation noise's stream is named by the step and the check's index within
         // it, not by the clock: variants of a scenario that take other times (a scan plan,
-        // a speed) are then scored against the same draw (common random numbers), and so
-        // are the flat and irregular panels of one seed.
+        // a speed) are then scored, check for check, against the same draw (common random
+        // numbers), and so are the flat and irregular panels of one seed.
         let labels = sim::professional::judge(
             &cell.material,
             professional_step(checked),

@@ -83,7 +83,7 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
 fn classifier_i_orders_the_robotic_panels_flat_above_irregular_on_the_mean_over_three_seeds() {
     // Seeds 21 (shipped), 22, 23, step I. Robotic flat minus irregular over the 6 seeds of
     // `sweeps/transfer_seeds.toml` at full size: +3.4 points on average, −2.9 to +12.0 per
-    // seed (5.8 standard deviation); over seeds 21-32 of `sweeps/transfer_reduced.toml`: +3.8 ± 1.4
+    // seed (5.8 standard deviation); over seeds 21-32 of `sweeps/transfer_reduced.toml`: +3.5 ± 1.5
     // (standard error): the mean of three fresh seeds would have the study's sign about 85 % of
     // the time; on these fixed seeds it checks, with 3 points of margin, that the relief's
     // effect on classifier I stays. These reduced runs: flat / irregular 0.672 / 0.698 (21), 0.684 / 0.685 (22),
