@@ -47,7 +47,7 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
     assert!(manual > flat && flat > irregular, "II: manual {manual:.3}, robotic flat {flat:.3}, robotic irregular {irregular:.3}");
     // The relief read as a defect: classifier I recognises less of the irregular panel's
     // sound surface (this reduced run: 0.923 flat, 0.849 irregular; 0.89-0.97 against
-    // 0.65-0.85 on each of the sweep's 6 seeds).
+    // 0.65-0.85 on each of the sweep's 6 seeds, before the annotation noise's common draws).
     let desired_recall = |step: &str, set: &str| {
         let c = &report.classification[step][set].confusion.counts;
         c[0] as f64 / (c[0] + c[1]) as f64
@@ -59,7 +59,8 @@ fn accuracy_falls_from_manual_samples_to_robotic_panels_and_for_compaction_from_
     // over seeds 21-32 of `sweeps/transfer_reduced.toml`
     // manual is above robotic flat on every one, and 89.8 % against 73.4 % irregular on the
     // mean), and the relief read as a defect by classifier IV too (desired recall 0.945
-    // flat, 0.579 irregular; 0.80-0.97 against 0.27-0.76 on each of the 6 full-size seeds).
+    // flat, 0.579 irregular; 0.80-0.97 against 0.27-0.76 on each of the 6 full-size seeds,
+    // before the common draws).
     // The irregular panel is 42 % undesired after IV here (33-43 % on the 6 full-size seeds:
     // the trowel's blade does not reach the valleys), so its balanced accuracy gains on the
     // undesired side what it loses on the sound side.
