@@ -100,9 +100,9 @@ fn heightfield_raycast(c: &mut Criterion) {
         .iter()
         .map(|r| parry3d_f64::query::Ray::new(to_parry(r.origin.coords - centre), to_parry(r.dir)))
         .collect();
-    // Both must agree before their speeds are compared. parry splits each quad along the
-    // other diagonal, so the two piecewise-planar surfaces differ by up to the curvature
-    // of a cell (tens of micrometres on this panel).
+    // Both must agree before their speeds are compared. parry splits every quad along one
+    // diagonal and our grid alternates them, so on half the quads the two piecewise-planar
+    // surfaces differ by up to the curvature of a cell (tens of micrometres on this panel).
     use parry3d_f64::query::RayCast;
     for (r, pr) in rays.iter().zip(&parry_rays).step_by(97) {
         let ours = index.cast(r, 10.0).map(|h| h.range_m);

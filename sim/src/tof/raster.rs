@@ -18,7 +18,7 @@ use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
 
 use super::camera::Intrinsics;
-use super::raycast::{HeightfieldIndex, Ray};
+use super::raycast::{HeightfieldIndex, QuadSplit, Ray, quad_split};
 use super::scene::{Hit, Scene};
 
 /// A scene sampled along a camera's ray table: the surface grid rasterised once, the
@@ -184,7 +184,11 @@ pub(crate) fn rasterize(
                     let id = |di: usize, dj: usize| (qj + dj) * vw + qi + di;
                     let (a, b, c, d) = (id(0, 0), id(1, 0), id(0, 1), id(1, 1));
                     let quad = [(i0 + qi) as u32, (j0 + qj) as u32];
-                    for (k, tri) in [[a, b, d], [a, d, c]].into_iter().enumerate() {
+                    let triangles = match quad_split(quad[0] as usize, quad[1] as usize) {
+                        QuadSplit::Main => [[a, b, d], [a, d, c]],
+                        QuadSplit::Anti => [[a, b, c], [b, d, c]],
+                    };
+                    for (k, tri) in triangles.into_iter().enumerate() {
                         let v = [&verts[tri[0]], &verts[tri[1]], &verts[tri[2]]];
                         if v[0].valid && v[1].valid && v[2].valid {
                             band.triangle(v, tri, quad, k as u8);

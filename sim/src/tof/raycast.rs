@@ -1,12 +1,23 @@
 //! Ray casting against the scene.
 //!
 //! The surface grid is a heightfield whose cell centres are the vertices of a triangulated
-//! surface (two triangles per quad of four neighbouring centres, split along the
-//! `(i, j)`–`(i+1, j+1)` diagonal). [`HeightfieldIndex`] traverses it with a two-level 2D DDA
-//! (Amanatides & Woo 1987): over 8 x 8-quad tiles whose maximum height lets a ray skip a
-//! whole tile while it passes above it, then over the quads of the tiles it may hit. A ray is
-//! first clipped to the grid's bounding box, heights included, so near-vertical rays from a
-//! camera above the mould visit only a few tiles.
+//! surface: two triangles per quad of four neighbouring centres, split along the
+//! `(i, j)`–`(i+1, j+1)` diagonal where `i + j` is even and along the `(i+1, j)`–`(i, j+1)`
+//! one where it is odd ([`quad_split`]). One diagonal everywhere would make the surface
+//! anisotropic at the cell scale: for independent vertex heights the slope variance of a
+//! piecewise-planar surface is σ²/c² along that diagonal, 2σ²/c² along the grid axes and
+//! 3σ²/c² along the other diagonal, so a camera whose image rows lie along one diagonal
+//! reads a micro-texture some 37 % rougher in RΔq than one whose rows lie along the other
+//! (RMS slopes at 0.86 mm steps, the Helios2 pixel at 0.4 m: 0.31 against 0.23). A real
+//! isotropic surface looks the same from any azimuth; alternating the split makes the
+//! slope variance along both diagonals that of the axes (test
+//! `micro_slopes_do_not_depend_on_direction`).
+//!
+//! [`HeightfieldIndex`] traverses it with a two-level 2D DDA (Amanatides & Woo 1987): over
+//! 8 x 8-quad tiles whose maximum height lets a ray skip a whole tile while it passes above
+//! it, then over the quads of the tiles it may hit. A ray is first clipped to the grid's
+//! bounding box, heights included, so near-vertical rays from a camera above the mould visit
+//! only a few tiles.
 //!
 //! Primitives are intersected analytically (rectangle, box, sphere, capsule) or with
 //! parry3d-f64's BVH (triangle meshes).
@@ -135,9 +146,9 @@ impl<'g> HeightfieldIndex<'g> {
         Some(self.triangle_hit(ray, t, i, j, k))
     }
 
-    /// The hit of `ray` at range `t` on triangle `k` (0: `p00 p10 p11`, 1: `p00 p11 p01`) of
-    /// quad `(i, j)`: point, the triangle's normal facing the ray, and the nearest cell's id
-    /// and optical state.
+    /// The hit of `ray` at range `t` on triangle `k` of quad `(i, j)` ([`quad_split`]):
+    /// point, the triangle's normal facing the ray, and the nearest cell's id and optical
+    /// state.
     pub(crate) fn triangle_hit(&self, ray: &Ray, t: f64, i: usize, j: usize, k: usize) -> Hit {
         let g = self.grid;
         let point_world = ray.origin + ray.dir * t;
@@ -160,15 +171,16 @@ impl<'g> HeightfieldIndex<'g> {
         }
     }
 
-    /// Unnormalised upward normal of triangle `k` of quad `(i, j)`.
+    /// Unnormalised upward normal of triangle `k` of quad `(i, j)` ([`quad_split`]).
     fn triangle_normal(&self, i: usize, j: usize, k: usize) -> Vector3<f64> {
         let g = self.grid;
         let h = |x: usize, y: usize| f64::from(g.height_m[y * g.nx + x]);
         let c = g.cell_m;
-        if k == 0 {
-            Vector3::new(-(h(i + 1, j) - h(i, j)) * c, (h(i + 1, j) - h(i + 1, j + 1)) * c, c * c)
-        } else {
-            Vector3::new((h(i, j + 1) - h(i + 1, j + 1)) * c, -(h(i, j + 1) - h(i, j)) * c, c * c)
+        match (quad_split(i, j), k) {
+            (QuadSplit::Main, 0) => Vector3::new(-(h(i + 1, j) - h(i, j)) * c, (h(i + 1, j) - h(i + 1, j + 1)) * c, c * c),
+            (QuadSplit::Main, _) => Vector3::new((h(i, j + 1) - h(i + 1, j + 1)) * c, -(h(i, j + 1) - h(i, j)) * c, c * c),
+            (QuadSplit::Anti, 0) => Vector3::new(-(h(i + 1, j) - h(i, j)) * c, -(h(i, j + 1) - h(i, j)) * c, c * c),
+            (QuadSplit::Anti, _) => Vector3::new((h(i, j + 1) - h(i + 1, j + 1)) * c, -(h(i + 1, j + 1) - h(i + 1, j)) * c, c * c),
         }
     }
 
@@ -196,17 +208,21 @@ impl<'g> HeightfieldIndex<'g> {
             return None;
         }
         let c = g.cell_m;
-        let p00 = Vector3::new(i as f64 * c, j as f64 * c, h00);
+        let split = quad_split(i, j);
+        // A vertex of both triangles: p00 on the main diagonal's split, p10 on the other.
+        let shared = match split {
+            QuadSplit::Main => Vector3::new(i as f64 * c, j as f64 * c, h00),
+            QuadSplit::Anti => Vector3::new((i + 1) as f64 * c, j as f64 * c, h10),
+        };
         let eps = 1e-9 * (1.0 + tb);
         let mut best: Option<(f64, usize)> = None;
-        // Triangle 0: p00, p10, p11 (fu >= fv); triangle 1: p00, p11, p01 (fv >= fu).
         for k in 0..2 {
             let n = self.triangle_normal(i, j, k);
             let denom = n.dot(d);
             if denom.abs() < 1e-18 {
                 continue;
             }
-            let t = n.dot(&(p00 - o)) / denom;
+            let t = n.dot(&(shared - o)) / denom;
             if t < ta - eps || t > tb + eps || t <= 0.0 {
                 continue;
             }
@@ -215,13 +231,33 @@ impl<'g> HeightfieldIndex<'g> {
             let fv = q.y / c - j as f64;
             let tol = 1e-9;
             let inside = fu >= -tol && fv >= -tol && fu <= 1.0 + tol && fv <= 1.0 + tol;
-            let in_tri = if k == 0 { fu >= fv - tol } else { fv >= fu - tol };
+            let in_tri = match (split, k) {
+                (QuadSplit::Main, 0) => fu >= fv - tol,
+                (QuadSplit::Main, _) => fv >= fu - tol,
+                (QuadSplit::Anti, 0) => fu + fv <= 1.0 + tol,
+                (QuadSplit::Anti, _) => fu + fv >= 1.0 - tol,
+            };
             if inside && in_tri && best.is_none_or(|b| t < b.0) {
                 best = Some((t, k));
             }
         }
         best.map(|(t, k)| (t, i, j, k))
     }
+}
+
+/// Which diagonal splits a quad of the surface grid into its two triangles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum QuadSplit {
+    /// Along `(i, j)`–`(i+1, j+1)`: triangle 0 is `p00 p10 p11`, triangle 1 `p00 p11 p01`.
+    Main,
+    /// Along `(i+1, j)`–`(i, j+1)`: triangle 0 is `p00 p10 p01`, triangle 1 `p10 p11 p01`.
+    Anti,
+}
+
+/// The split of quad `(i, j)`: alternating in a checkerboard, so that neither diagonal is a
+/// preferred direction of the surface (module docs).
+pub(crate) fn quad_split(i: usize, j: usize) -> QuadSplit {
+    if (i + j) % 2 == 0 { QuadSplit::Main } else { QuadSplit::Anti }
 }
 
 /// 2D DDA over square cells of side `cell` in the xy plane of the local frame whose cell
@@ -495,6 +531,46 @@ mod tests {
             vec![0.0; nx * ny],
         )
         .expect("grid")
+    }
+
+    /// Slopes of the cast surface between points 0.86 mm apart (the Helios2 pixel at 0.4 m)
+    /// along a direction, over a grid of independent vertex heights: with the alternating
+    /// split they are the same along the axes and both diagonals (with one split they were
+    /// 0.23 along it, 0.29 along the axes and 0.31 along the other diagonal).
+    #[test]
+    fn micro_slopes_do_not_depend_on_direction() {
+        let (n, cell, step) = (400usize, 0.001, 0.00086);
+        let mut state = 12345u64;
+        let heights: Vec<f32> = (0..n * n)
+            .map(|_| {
+                state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                ((state >> 40) as f64 / f64::from(1u32 << 24) - 0.5) as f32 * 1e-3
+            })
+            .collect();
+        let g = SurfaceGrid::new(Vector3::zeros(), cell, n, n, heights, vec![0.5; n * n], vec![0.0; n * n]).expect("grid");
+        let idx = g.ray_index();
+        let rms_slope = |deg: f64| {
+            let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
+            let (mut sum, mut count) = (0.0, 0usize);
+            for line in 0..150 {
+                let across = -0.1 + 0.2 * f64::from(line) / 150.0 + 0.000_37 * f64::from(line);
+                let mut previous: Option<f64> = None;
+                for k in 0..230 {
+                    let along = -0.1 + step * f64::from(k);
+                    let (x, y) = (0.2 + c * along - s * across, 0.2 + s * along + c * across);
+                    let z = idx.cast(&ray([x, y, 0.5], [0.0, 0.0, -1.0]), 10.0).map(|h| h.point_world.z);
+                    if let (Some(a), Some(b)) = (previous, z) {
+                        sum += ((b - a) / step).powi(2);
+                        count += 1;
+                    }
+                    previous = z;
+                }
+            }
+            (sum / count as f64).sqrt()
+        };
+        let slopes: Vec<f64> = [0.0, 45.0, 90.0, 135.0].into_iter().map(rms_slope).collect();
+        let (lo, hi) = slopes.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        assert!(hi / lo < 1.04, "RMS slopes along 0°, 45°, 90°, 135°: {slopes:?}");
     }
 
     #[test]
