@@ -257,7 +257,7 @@ pub(crate) enum QuadSplit {
 /// The split of quad `(i, j)`: alternating in a checkerboard, so that neither diagonal is a
 /// preferred direction of the surface (module docs).
 pub(crate) fn quad_split(i: usize, j: usize) -> QuadSplit {
-    if (i + j) % 2 == 0 { QuadSplit::Main } else { QuadSplit::Anti }
+    if (i + j).is_multiple_of(2) { QuadSplit::Main } else { QuadSplit::Anti }
 }
 
 /// 2D DDA over square cells of side `cell` in the xy plane of the local frame whose cell
