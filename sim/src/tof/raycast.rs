@@ -7,7 +7,7 @@
 //! anisotropic at the cell scale: for independent vertex heights the slope variance of a
 //! piecewise-planar surface is σ²/c² along that diagonal, 2σ²/c² along the grid axes and
 //! 3σ²/c² along the other diagonal, so a camera whose image rows lie along one diagonal
-//! reads a micro-texture some 37 % rougher in RΔq than one whose rows lie along the other
+//! reads a micro-texture some 38 % rougher in RΔq than one whose rows lie along the other
 //! (RMS slopes at 0.86 mm steps, the Helios2 pixel at 0.4 m: 0.31 against 0.23). A real
 //! isotropic surface looks the same from any azimuth; alternating the split makes the
 //! slope variance along both diagonals that of the axes (test
@@ -507,6 +507,7 @@ mod tests {
     use super::*;
     use crate::tof::scene::Material;
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use rand::RngExt;
     use std::sync::Arc;
 
     fn ray(o: [f64; 3], d: [f64; 3]) -> Ray {
@@ -540,13 +541,9 @@ mod tests {
     #[test]
     fn micro_slopes_do_not_depend_on_direction() {
         let (n, cell, step) = (400usize, 0.001, 0.00086);
-        let mut state = 12345u64;
-        let heights: Vec<f32> = (0..n * n)
-            .map(|_| {
-                state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-                ((state >> 40) as f64 / f64::from(1u32 << 24) - 0.5) as f32 * 1e-3
-            })
-            .collect();
+        // Heights uniform in ±0.5 mm, independent from vertex to vertex.
+        let mut rng = crate::rng::component_rng(7, "micro-slopes");
+        let heights: Vec<f32> = (0..n * n).map(|_| (rng.random::<f32>() - 0.5) * 1e-3).collect();
         let g = SurfaceGrid::new(Vector3::zeros(), cell, n, n, heights, vec![0.5; n * n], vec![0.0; n * n]).expect("grid");
         let idx = g.ray_index();
         let rms_slope = |deg: f64| {
