@@ -549,6 +549,8 @@ mod tests {
         let rms_slope = |deg: f64| {
             let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
             let (mut sum, mut count) = (0.0, 0usize);
+            // 150 parallel lines over the middle 0.2 m, each shifted by a further 0.37 mm so
+            // that they cross the cells at every sub-cell offset, not at one.
             for line in 0..150 {
                 let across = -0.1 + 0.2 * f64::from(line) / 150.0 + 0.000_37 * f64::from(line);
                 let mut previous: Option<f64> = None;
@@ -567,6 +569,7 @@ mod tests {
         };
         let slopes: Vec<f64> = [0.0, 45.0, 90.0, 135.0].into_iter().map(rms_slope).collect();
         let (lo, hi) = slopes.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        // 1.01 apart with the alternating split, 1.38 with one diagonal for every quad.
         assert!(hi / lo < 1.04, "RMS slopes along 0°, 45°, 90°, 135°: {slopes:?}");
     }
 
