@@ -504,7 +504,7 @@ impl MaterialState {
             .into_iter()
             .sum();
 
-        let runoff = run_off(&grid, &base, &mut fresh, mat.yield_stress_pa, mat.density_kg_per_m3);
+        let runoff = run_off(&grid, &base, &mut fresh, mat.yield_depth_m());
 
         // Lumps: Poisson in time, placed in the footprint.
         let duration_s: f64 = segments.iter().map(|s| s.duration).sum();

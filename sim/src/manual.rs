@@ -132,6 +132,7 @@ impl Default for ManualConfig {
             },
             trowel: TrowelConfig {
                 width_m: 0.12,
+                wipe_at_end: true,
                 ..TrowelConfig::default()
             },
             material: MaterialConfig::default(),

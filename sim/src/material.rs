@@ -23,6 +23,10 @@ use crate::grid::GridSpec;
 use crate::mould::Mould;
 use crate::tool_path::TimedPose;
 
+
+/// Standard gravity, m/s^2.
+const G_M_PER_S2: f64 = 9.81;
+
 /// A material layer of the product.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -76,6 +80,14 @@ pub struct LayerMaterial {
 }
 
 impl LayerMaterial {
+    /// The yield depth `tau_y / (rho g)`, metres: the depth of fresh mix whose weight shears
+    /// its base at the yield stress. A layer deeper than `d_c / sin(theta)` flows down a slope
+    /// `theta` (see `runoff`), and a heap of paste slumps to the plastic-heap profile
+    /// `h^2 = 2 d_c x` at distance `x` from its edge (see `trowel`).
+    pub fn yield_depth_m(&self) -> f64 {
+        self.yield_stress_pa / (self.density_kg_per_m3 * G_M_PER_S2)
+    }
+
     /// Defaults for a sprayed GFRC premix (see the crate README for sources and assumptions).
     pub fn gfrc() -> Self {
         Self {

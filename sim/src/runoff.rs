@@ -13,8 +13,9 @@
 use rayon::prelude::*;
 
 use crate::grid::GridSpec;
+#[cfg(doc)]
+use crate::material::LayerMaterial;
 
-const G_M_PER_S2: f64 = 9.81;
 const MAX_ITERATIONS: usize = 200;
 
 /// Volumes moved and lost by [`run_off`], cubic metres.
@@ -25,10 +26,11 @@ pub(crate) struct RunOff {
 }
 
 /// Redistributes the fresh deposit `fresh_m` (vertical thickness) on top of the base surface
-/// `base_m` (heights relative to the grid datum) where it exceeds the critical thickness.
-pub(crate) fn run_off(grid: &GridSpec, base_m: &[f32], fresh_m: &mut [f32], yield_stress_pa: f64, density_kg_per_m3: f64) -> RunOff {
+/// `base_m` (heights relative to the grid datum) where it exceeds the critical thickness;
+/// `yield_depth_m` is the mix's [`LayerMaterial::yield_depth_m`].
+pub(crate) fn run_off(grid: &GridSpec, base_m: &[f32], fresh_m: &mut [f32], yield_depth_m: f64) -> RunOff {
     let (nx, ny) = (grid.nx, grid.ny);
-    let depth_c = (yield_stress_pa / (density_kg_per_m3 * G_M_PER_S2)) as f32;
+    let depth_c = yield_depth_m as f32;
     let mut total = RunOff::default();
     // Nothing can flow where the deposit is below the critical depth on a vertical face.
     if !fresh_m.par_iter().any(|d| *d > depth_c) {
@@ -154,12 +156,12 @@ mod tests {
             }
         }
         let before = thin.clone();
-        let r = run_off(&g, &base, &mut thin, 400.0, 2000.0);
+        let r = run_off(&g, &base, &mut thin, 400.0 / (2000.0 * 9.81));
         assert_eq!(r.moved_m3, 0.0);
         assert_eq!(thin, before);
         let mut thick: Vec<f32> = before.iter().map(|v| v * 2.4).collect();
         let sum_before: f64 = thick.iter().map(|v| f64::from(*v)).sum::<f64>() * g.cell_area_m2();
-        let r = run_off(&g, &base, &mut thick, 400.0, 2000.0);
+        let r = run_off(&g, &base, &mut thick, 400.0 / (2000.0 * 9.81));
         let sum_after: f64 = thick.iter().map(|v| f64::from(*v)).sum::<f64>() * g.cell_area_m2();
         assert!(r.moved_m3 > 0.0);
         assert!((sum_before - sum_after - r.lost_m3).abs() < 1e-6 * sum_before, "{sum_before} {sum_after} {r:?}");

@@ -11,8 +11,10 @@
 //!   `1 - exp(-k_l w)` and carried along with the blade; cells below the blade level (within
 //!   `fill_depth_m`) are filled from the carried material; part of the carried material leaks
 //!   past the blade ends per metre of travel (`side_leak_per_m`) and forms ridges beside the
-//!   pass; what is left at the end of the path is dropped along the last line (a stop mark).
-//!   Mass is conserved (thickness, carried and ridge volumes);
+//!   pass; what is left at the end of the path stays as a heap along the last line (a stop
+//!   mark), slumped to the yield-stress profile of the paste, unless the finisher wipes it
+//!   off (`wipe_at_end`, a hand finisher's habit). Mass is conserved (thickness, carried,
+//!   ridge and wiped volumes);
 //! - micro-texture decays as `exp(-k_s w)`, open pores are filled with paste as
 //!   `exp(-k_p w)`, the finish grade rises as `1 - (1 - f) exp(-k_f w)`, and the surface is
 //!   wetted again (paste brought up).
@@ -82,6 +84,10 @@ pub struct TrowelConfig {
     pub max_speed_m_per_s: f64,
     /// Largest angle of the pressing axis from straight down, degrees.
     pub max_axis_tilt_deg: f64,
+    /// Whether what the blade still carries at the end of a path leaves the part with it
+    /// (a hand finisher wipes the blade on the hawk after each stroke) instead of staying as
+    /// a stop heap (a robot-held trowel, which has no hawk). The wiped volume is reported.
+    pub wipe_at_end: bool,
 }
 
 impl Default for TrowelConfig {
@@ -111,6 +117,7 @@ impl Default for TrowelConfig {
             tear_scale_m: 3e-3,
             max_speed_m_per_s: 1.0,
             max_axis_tilt_deg: 30.0,
+            wipe_at_end: false,
         }
     }
 }
@@ -177,7 +184,7 @@ impl MaterialState {
         let mut carried_m3 = 0.0f64;
         let mut last: Vec<Visit> = Vec::new();
         let mut last_time = 0.0;
-        let report = sweep(self, &tool, poses, |state, quad, visits, report| {
+        let mut report = sweep(self, &tool, poses, |state, quad, visits, report| {
             last.clear();
             last.extend(visits.iter().filter(|v| v.s_m.abs() <= hw && v.tau > 0.5).copied());
             last_time = quad.time_s;
@@ -260,15 +267,61 @@ impl MaterialState {
                 carried_m3 -= leak;
             }
         });
-        // What is still on the blade is dropped along the last line (stop mark).
-        if carried_m3 > 0.0 && !last.is_empty() {
-            let add = (carried_m3 / (last.len() as f64 * area)) as f32;
-            for v in &last {
-                deposit_ridge(self, v.i, add, last_time);
-            }
+        // What is still on the blade is wiped off, or stays where it lifts off the part (stop
+        // mark).
+        if trowel.wipe_at_end {
+            report.wiped_m3 = carried_m3;
+        } else if let Some(end) = poses.last().filter(|_| carried_m3 > 0.0 && !last.is_empty()) {
+            let layer = self.top_layer(last[0].i).unwrap_or(Layer::Concrete);
+            let yield_depth_m = self.config().layer(layer).yield_depth_m();
+            drop_stop_heap(self, end, hw, carried_m3, yield_depth_m, last_time);
         }
         self.finish_path(poses);
         Ok(report)
+    }
+}
+
+/// Leaves `volume_m3` of paste as a heap along the blade line of the `end` pose (half-width
+/// `half_width_m` along the blade).
+///
+/// Fresh paste is a yield-stress (Bingham) material: a heap slumps until the shear stress at
+/// its base nowhere exceeds the yield stress. In the long-wave limit that gives the plastic
+/// heap profile `h(x) = sqrt(2 d_c x)` at distance `x` from its edge, `d_c` the yield depth
+/// (Nye's profile of a perfectly plastic heap; Roussel & Coussot, "Fifty-cent rheometer for
+/// yield stress measurements: from slump to spreading flow", J. Rheol. 49, 2005). A heap of
+/// cross-section `A` per metre of blade then has the half-width
+/// `L = (3 A / (4 sqrt(2 d_c)))^(2/3)` across the line. That the paste is as stiff as the
+/// sprayed mix and that it is left centred on the line are assumptions. Cells off the grid
+/// take their share with them (the part's edge), as a pass run off the part does.
+fn drop_stop_heap(state: &mut MaterialState, end: &TimedPose, half_width_m: f64, volume_m3: f64, yield_depth_m: f64, time_s: f64) {
+    let grid = *state.grid();
+    let blade = end.world_from_tcp * nalgebra::Vector3::x();
+    let along = nalgebra::Vector2::new(blade.x, blade.y).normalize();
+    let across = nalgebra::Vector2::new(-along.y, along.x);
+    let section_m2 = volume_m3 / (2.0 * half_width_m);
+    let half_heap_m = (0.75 * section_m2 / (2.0 * yield_depth_m).sqrt()).powf(2.0 / 3.0).max(grid.cell_m);
+    let centre = end.world_from_tcp.translation.vector.xy();
+    // The cells of the heap's footprint (some may be off the grid) and their profile heights.
+    let reach = half_width_m + half_heap_m;
+    let (fx0, fy0) = grid.cell_coords(centre.x - reach, centre.y - reach);
+    let (fx1, fy1) = grid.cell_coords(centre.x + reach, centre.y + reach);
+    let mut cells = Vec::new();
+    for iy in fy0.ceil() as i64..=fy1.floor() as i64 {
+        for ix in fx0.ceil() as i64..=fx1.floor() as i64 {
+            let x = grid.origin_m.x + ix as f64 * grid.cell_m - centre.x;
+            let y = grid.origin_m.y + iy as f64 * grid.cell_m - centre.y;
+            let (s, d) = (along.x * x + along.y * y, (across.x * x + across.y * y).abs());
+            if s.abs() <= half_width_m && d < half_heap_m {
+                cells.push((ix, iy, (half_heap_m - d).sqrt()));
+            }
+        }
+    }
+    let total: f64 = cells.iter().map(|c| c.2).sum();
+    let per_weight_m = volume_m3 / (total * grid.cell_area_m2());
+    for (ix, iy, w) in cells {
+        if (0..grid.nx as i64).contains(&ix) && (0..grid.ny as i64).contains(&iy) {
+            deposit_ridge(state, iy as usize * grid.nx + ix as usize, (w * per_weight_m) as f32, time_s);
+        }
     }
 }
 
@@ -288,5 +341,52 @@ fn deposit_ridge(state: &mut MaterialState, i: usize, add: f32, time_s: f64) {
             Layer::Gfrc => t.gfrc_time_s[i] = time_s as f32,
             Layer::Concrete => t.concrete_time_s[i] = time_s as f32,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, Vector3};
+
+    use super::*;
+    use crate::grid::GridSpec;
+    use crate::material::MaterialConfig;
+    use crate::mould::Mould;
+
+    /// Leaves 10 ml along a 0.1 m blade (100 mm² a metre) lying along x at `y_m` on a bare
+    /// 0.2 x 0.1 m grid; returns the volume on the grid, the heap's peak and its width across
+    /// the blade at the blade's centre, metres.
+    fn heap(y_m: f64, yield_depth_m: f64) -> (f64, f64, f64) {
+        let g = GridSpec::centred(Vector3::zeros(), [0.2, 0.1], 0.001).expect("grid");
+        let mut s = MaterialState::new(Mould::flat(g), MaterialConfig::default(), 0.0, 1).expect("state");
+        let end = TimedPose { time_s: 1.0, world_from_tcp: Isometry3::translation(0.0, y_m, 0.0) };
+        drop_stop_heap(&mut s, &end, 0.05, 1e-5, yield_depth_m, 1.0);
+        let h = &s.truth().concrete_m;
+        let volume = h.iter().map(|v| f64::from(*v)).sum::<f64>() * g.cell_area_m2();
+        let column: Vec<f32> = (0..g.ny).map(|iy| h[iy * g.nx + g.nx / 2]).collect();
+        let peak = f64::from(column.iter().copied().fold(0.0, f32::max));
+        let width = column.iter().filter(|v| **v > 0.0).count() as f64 * g.cell_m;
+        (volume, peak, width)
+    }
+
+    #[test]
+    fn the_stop_heap_slumps_to_the_plastic_profile() {
+        // Concrete's default yield depth, 600 Pa / (2300 kg/m³ g) = 26.6 mm: L = 4.74 mm,
+        // peak sqrt(2 d_c L) = 15.9 mm.
+        let d_c = MaterialConfig::default().concrete.yield_depth_m();
+        let half = (0.75 * 1e-4 / (2.0 * d_c).sqrt()).powf(2.0 / 3.0);
+        let (volume, peak, width) = heap(0.0, d_c);
+        assert!((volume - 1e-5).abs() < 1e-9, "volume {volume}");
+        // The highest cell centre lies within half a cell of the line.
+        let profile = |d: f64| (2.0 * d_c * (half - d)).sqrt();
+        assert!(peak > 0.98 * profile(0.5e-3) && peak < 1.02 * profile(0.0), "peak {peak} m, half-width {half} m");
+        assert!((width - 2.0 * half).abs() <= 2e-3, "width {width} m, expected {}", 2.0 * half);
+        // A paste four times as stiff stands 4^(1/3) times as tall on a narrower base.
+        let (_, stiff_peak, stiff_width) = heap(0.0, 4.0 * d_c);
+        assert!((stiff_peak / peak / 4f64.powf(1.0 / 3.0) - 1.0).abs() < 0.05, "{peak} -> {stiff_peak}");
+        assert!(stiff_width < width);
+        // On the grid's edge, the half beyond it goes with the blade.
+        let (edge_volume, _, _) = heap(0.05, d_c);
+        assert!((0.4e-5..0.6e-5).contains(&edge_volume), "{edge_volume}");
     }
 }

@@ -367,11 +367,19 @@ mod tools {
         let rq0 = rq(&s);
         let z = s.grid().origin_m.z - CENTRE[2] + f64::from(at(&s, s.thickness_m(Layer::Gfrc), CENTRE[0], 0.0) + at(&s, s.thickness_m(Layer::Concrete), CENTRE[0], 0.0));
         let pass = x_pass(&s, 0.15, 0.0, z, 0.12, s.now_s() + 60.0);
+        // A hand finisher wipes the blade at the end: what it carried leaves the part.
+        let mut wiped = s.clone();
+        let wipe = TrowelConfig { wipe_at_end: true, ..TrowelConfig::default() };
+        let rw = wiped.trowel(&wipe, &pass, &mut component_rng(1, "trowel")).expect("trowel");
         let r = s.trowel(&TrowelConfig::default(), &pass, &mut component_rng(1, "trowel")).expect("trowel");
         let v1 = total_volume_m3(&s);
         assert!((v1 - v0).abs() < 1e-6 * v0, "volume {v0} -> {v1}");
+        assert_eq!(r.wiped_m3, 0.0);
         assert!(r.contact_cells > 0 && r.set_fraction == 0.0);
         assert!(rq(&s) < 0.5 * rq0, "Rq {rq0} -> {}", rq(&s));
+        let v_wiped = total_volume_m3(&wiped);
+        assert!(rw.wiped_m3 > 1e-4 * v0, "wiped {} m³ of {v0}", rw.wiped_m3);
+        assert!((v_wiped + rw.wiped_m3 - v0).abs() < 1e-6 * v0, "volume {v0} -> {v_wiped} + wiped {}", rw.wiped_m3);
     }
 
     /// A pass that runs off the part carries its load off the edge with it: no stop mark on
