@@ -95,9 +95,9 @@ pub struct ToolReport {
     pub skidded_quads: usize,
     /// Mean contact pressure over the quads in contact, Pa.
     pub mean_pressure_pa: f64,
-    /// Material the tool took off the part with it at the end of the path, m³ (a trowel
-    /// wiped clean; 0 for the other tools).
-    pub wiped_m3: f64,
+    /// Material the tool took off the part with it at the end of the path, m³: a trowel's
+    /// load that was wiped off or that went over the part's edge (0 for the other tools).
+    pub carried_off_m3: f64,
 }
 
 impl ToolReport {

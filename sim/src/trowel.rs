@@ -14,7 +14,7 @@
 //!   pass; what is left at the end of the path stays as a heap along the last line (a stop
 //!   mark), slumped to the yield-stress profile of the paste, unless the finisher wipes it
 //!   off (`wipe_at_end`, a hand finisher's habit). Mass is conserved (thickness, carried,
-//!   ridge and wiped volumes);
+//!   ridge and carried-off volumes);
 //! - micro-texture decays as `exp(-k_s w)`, open pores are filled with paste as
 //!   `exp(-k_p w)`, the finish grade rises as `1 - (1 - f) exp(-k_f w)`, and the surface is
 //!   wetted again (paste brought up).
@@ -86,7 +86,8 @@ pub struct TrowelConfig {
     pub max_axis_tilt_deg: f64,
     /// Whether what the blade still carries at the end of a path leaves the part with it
     /// (a hand finisher wipes the blade on the hawk after each stroke) instead of staying as
-    /// a stop heap (a robot-held trowel, which has no hawk). The wiped volume is reported.
+    /// a stop heap (a robot-held trowel, which has no hawk). The wiped volume is reported
+    /// (`ToolReport::carried_off_m3`).
     pub wipe_at_end: bool,
 }
 
@@ -267,22 +268,24 @@ impl MaterialState {
                 carried_m3 -= leak;
             }
         });
-        // What is still on the blade is wiped off, or stays where it lifts off the part (stop
-        // mark).
-        if trowel.wipe_at_end {
-            report.wiped_m3 = carried_m3;
-        } else if let Some(end) = poses.last().filter(|_| carried_m3 > 0.0 && !last.is_empty()) {
-            let layer = self.top_layer(last[0].i).unwrap_or(Layer::Concrete);
-            let yield_depth_m = self.config().layer(layer).yield_depth_m();
-            drop_stop_heap(self, end, hw, carried_m3, yield_depth_m, last_time);
-        }
+        // What is still on the blade is wiped off, or stays where it lifts off the part (a
+        // stop mark); what does not land on the part leaves with the blade.
+        let landed_m3 = match poses.last() {
+            Some(end) if !trowel.wipe_at_end && carried_m3 > 0.0 && !last.is_empty() => {
+                let layer = self.top_layer(last[0].i).unwrap_or(Layer::Concrete);
+                let yield_depth_m = self.config().layer(layer).yield_depth_m();
+                drop_stop_heap(self, end, hw, carried_m3, yield_depth_m, last_time)
+            }
+            _ => 0.0,
+        };
+        report.carried_off_m3 = carried_m3 - landed_m3;
         self.finish_path(poses);
         Ok(report)
     }
 }
 
 /// Leaves `volume_m3` of paste as a heap along the blade line of the `end` pose (half-width
-/// `half_width_m` along the blade).
+/// `half_width_m` along the blade); returns the volume that lands on the grid.
 ///
 /// Fresh paste is a yield-stress (Bingham) material: a heap slumps until the shear stress at
 /// its base nowhere exceeds the yield stress. In the long-wave limit that gives the plastic
@@ -293,7 +296,7 @@ impl MaterialState {
 /// `L = (3 A / (4 sqrt(2 d_c)))^(2/3)` across the line. That the paste is as stiff as the
 /// sprayed mix and that it is left centred on the line are assumptions. Cells off the grid
 /// take their share with them (the part's edge), as a pass run off the part does.
-fn drop_stop_heap(state: &mut MaterialState, end: &TimedPose, half_width_m: f64, volume_m3: f64, yield_depth_m: f64, time_s: f64) {
+fn drop_stop_heap(state: &mut MaterialState, end: &TimedPose, half_width_m: f64, volume_m3: f64, yield_depth_m: f64, time_s: f64) -> f64 {
     let grid = *state.grid();
     let blade = end.world_from_tcp * nalgebra::Vector3::x();
     let along = nalgebra::Vector2::new(blade.x, blade.y).normalize();
@@ -318,11 +321,15 @@ fn drop_stop_heap(state: &mut MaterialState, end: &TimedPose, half_width_m: f64,
     }
     let total: f64 = cells.iter().map(|c| c.2).sum();
     let per_weight_m = volume_m3 / (total * grid.cell_area_m2());
+    let mut landed_m = 0.0;
     for (ix, iy, w) in cells {
         if (0..grid.nx as i64).contains(&ix) && (0..grid.ny as i64).contains(&iy) {
-            deposit_ridge(state, iy as usize * grid.nx + ix as usize, (w * per_weight_m) as f32, time_s);
+            let add = (w * per_weight_m) as f32;
+            deposit_ridge(state, iy as usize * grid.nx + ix as usize, add, time_s);
+            landed_m += f64::from(add);
         }
     }
+    landed_m * grid.cell_area_m2()
 }
 
 fn ridge_profile(d: f64, width: f64) -> f64 {
@@ -360,9 +367,10 @@ mod tests {
         let g = GridSpec::centred(Vector3::zeros(), [0.2, 0.1], 0.001).expect("grid");
         let mut s = MaterialState::new(Mould::flat(g), MaterialConfig::default(), 0.0, 1).expect("state");
         let end = TimedPose { time_s: 1.0, world_from_tcp: Isometry3::translation(0.0, y_m, 0.0) };
-        drop_stop_heap(&mut s, &end, 0.05, 1e-5, yield_depth_m, 1.0);
+        let landed = drop_stop_heap(&mut s, &end, 0.05, 1e-5, yield_depth_m, 1.0);
         let h = &s.truth().concrete_m;
         let volume = h.iter().map(|v| f64::from(*v)).sum::<f64>() * g.cell_area_m2();
+        assert!((landed - volume).abs() < 1e-6 * volume, "landed {landed} m³, on the grid {volume} m³");
         let column: Vec<f32> = (0..g.ny).map(|iy| h[iy * g.nx + g.nx / 2]).collect();
         let peak = f64::from(column.iter().copied().fold(0.0, f32::max));
         let width = column.iter().filter(|v| **v > 0.0).count() as f64 * g.cell_m;

@@ -374,12 +374,12 @@ mod tools {
         let r = s.trowel(&TrowelConfig::default(), &pass, &mut component_rng(1, "trowel")).expect("trowel");
         let v1 = total_volume_m3(&s);
         assert!((v1 - v0).abs() < 1e-6 * v0, "volume {v0} -> {v1}");
-        assert_eq!(r.wiped_m3, 0.0);
+        assert!(r.carried_off_m3.abs() < 1e-6 * v0, "the pass ends on the part, yet {} m³ left it", r.carried_off_m3);
         assert!(r.contact_cells > 0 && r.set_fraction == 0.0);
         assert!(rq(&s) < 0.5 * rq0, "Rq {rq0} -> {}", rq(&s));
         let v_wiped = total_volume_m3(&wiped);
-        assert!(rw.wiped_m3 > 1e-4 * v0, "wiped {} m³ of {v0}", rw.wiped_m3);
-        assert!((v_wiped + rw.wiped_m3 - v0).abs() < 1e-6 * v0, "volume {v0} -> {v_wiped} + wiped {}", rw.wiped_m3);
+        assert!(rw.carried_off_m3 > 1e-4 * v0, "wiped {} m³ of {v0}", rw.carried_off_m3);
+        assert!((v_wiped + rw.carried_off_m3 - v0).abs() < 1e-6 * v0, "volume {v0} -> {v_wiped} + wiped {}", rw.carried_off_m3);
     }
 
     /// A pass that runs off the part carries its load off the edge with it: no stop mark on
@@ -392,7 +392,10 @@ mod tools {
             let z = s.grid().origin_m.z - CENTRE[2] + f64::from(at(&s, s.thickness_m(Layer::Gfrc), CENTRE[0], 0.0));
             let outside = if towards_low_x { CENTRE[0] - 0.2 } else { CENTRE[0] + 0.2 };
             let pass = pass_along_x(&s, [CENTRE[0], outside], 0.0, z, 0.12, s.now_s() + 60.0);
-            s.trowel(&TrowelConfig::default(), &pass, &mut component_rng(1, "trowel")).expect("trowel");
+            let v0 = total_volume_m3(&s);
+            let r = s.trowel(&TrowelConfig::default(), &pass, &mut component_rng(1, "trowel")).expect("trowel");
+            let v1 = total_volume_m3(&s);
+            assert!(r.carried_off_m3 > 0.0 && (v1 + r.carried_off_m3 - v0).abs() < 1e-6 * v0, "volume {v0} -> {v1}, carried off {} m³", r.carried_off_m3);
             let g = *s.grid();
             let columns: Vec<usize> = if towards_low_x { (0..5).collect() } else { (g.nx - 5..g.nx).collect() };
             let mark = &s.truth().mark_m;
