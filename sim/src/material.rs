@@ -23,7 +23,6 @@ use crate::grid::GridSpec;
 use crate::mould::Mould;
 use crate::tool_path::TimedPose;
 
-
 /// Standard gravity, m/s^2.
 const G_M_PER_S2: f64 = 9.81;
 
