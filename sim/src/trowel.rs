@@ -33,7 +33,7 @@ use serde::Deserialize;
 use crate::error::{ProcessError, check_open_low, check_range};
 use crate::material::{Layer, MaterialState};
 use crate::noise::Fbm;
-use crate::sweep::{LineTool, ToolReport, Visit, sweep};
+use crate::sweep::{LineTool, ToolReport, sweep};
 use crate::tool_path::{TimedPose, validate_path};
 
 /// The trowel.
@@ -183,11 +183,12 @@ impl MaterialState {
         let late_from = self.config().late_work_fraction;
         let min_layer = self.config().min_layer_m as f32;
         let mut carried_m3 = 0.0f64;
-        let mut last: Vec<Visit> = Vec::new();
+        // A cell of the part under the blade line of the latest quad (none once the blade has
+        // run off the part): where a stop heap would land.
+        let mut last_cell: Option<usize> = None;
         let mut last_time = 0.0;
         let mut report = sweep(self, &tool, poses, |state, quad, visits, report| {
-            last.clear();
-            last.extend(visits.iter().filter(|v| v.s_m.abs() <= hw && v.tau > 0.5).copied());
+            last_cell = visits.iter().find(|v| v.s_m.abs() <= hw && v.tau > 0.5).map(|v| v.i);
             last_time = quad.time_s;
             if quad.lifted {
                 return;
@@ -270,9 +271,9 @@ impl MaterialState {
         });
         // What is still on the blade is wiped off, or stays where it lifts off the part (a
         // stop mark); what does not land on the part leaves with the blade.
-        let landed_m3 = match poses.last() {
-            Some(end) if !trowel.wipe_at_end && carried_m3 > 0.0 && !last.is_empty() => {
-                let layer = self.top_layer(last[0].i).unwrap_or(Layer::Concrete);
+        let landed_m3 = match (poses.last(), last_cell) {
+            (Some(end), Some(cell)) if !trowel.wipe_at_end && carried_m3 > 0.0 => {
+                let layer = self.top_layer(cell).unwrap_or(Layer::Concrete);
                 let yield_depth_m = self.config().layer(layer).yield_depth_m();
                 drop_stop_heap(self, end, hw, carried_m3, yield_depth_m, last_time)
             }
