@@ -56,6 +56,21 @@ pub struct Area {
     pub max_y_m: f64,
 }
 
+impl Area {
+    /// The area with each side that lies past the edge of `panel` moved out to
+    /// `overspray_m` past that edge: work that reaches the part's edge goes on past it, as
+    /// the full passes do ([`Cell::work`]).
+    fn past_edges(self, panel: &Area, overspray_m: f64) -> Self {
+        let out = |side: f64, edge: f64, outward: f64| if (side - edge) * outward > 0.0 { edge + outward * overspray_m } else { side };
+        Area {
+            min_x_m: out(self.min_x_m, panel.min_x_m, -1.0),
+            max_x_m: out(self.max_x_m, panel.max_x_m, 1.0),
+            min_y_m: out(self.min_y_m, panel.min_y_m, -1.0),
+            max_y_m: out(self.max_y_m, panel.max_y_m, 1.0),
+        }
+    }
+}
+
 /// Where the spray gun is switched on during a corrective raster: the cells of the region
 /// to correct, grown by a margin, on a square grid in world x/y. The robot program opens the
 /// gun over the region and closes it elsewhere, so the correction does not land on areas
@@ -82,6 +97,26 @@ impl SprayMask {
             }
         }
         Self { cell_m, cells }
+    }
+
+    /// The mask with the gun open up to `overspray_m` past the edges of `panel` wherever
+    /// the nearest cell of the panel's outline is in the mask: a correction that reaches the
+    /// part's edge sprays on past it, as the full passes do, instead of closing the gun
+    /// where its footprint still lays material on the edge.
+    fn past_edges(&self, panel: &Area, overspray_m: f64) -> Self {
+        let index = |v: f64| (v / self.cell_m).round() as i64;
+        let ([x0, x1], [y0, y1]) = ([panel.min_x_m, panel.max_x_m].map(index), [panel.min_y_m, panel.max_y_m].map(index));
+        let r = (overspray_m / self.cell_m).round() as i64;
+        let mut cells = self.cells.clone();
+        for iy in y0 - r..=y1 + r {
+            for ix in x0 - r..=x1 + r {
+                let nearest = (ix.clamp(x0, x1), iy.clamp(y0, y1));
+                if nearest != (ix, iy) && self.cells.contains(&nearest) {
+                    cells.insert((ix, iy));
+                }
+            }
+        }
+        Self { cell_m: self.cell_m, cells }
     }
 
     /// Whether the gun is open with the nozzle above (`x`, `y`).
@@ -444,7 +479,10 @@ impl Cell {
     /// Works the part with the step's tool: a raster over the whole panel (`area` = `None`)
     /// or over one area, at `setting`, moving the true robot and applying the tool to the
     /// material along the true TCP path. Advances the clock by the robot time.
-    /// With a `mask`, the spray gun is open only over it (spraying steps).
+    /// With a `mask`, the spray gun is open only over it (spraying steps). A spraying
+    /// step's area or mask that reaches past the panel's edge goes on to 1.5 footprint
+    /// sigmas past it, as the full passes' lines do (`overspray_m`), so that a correction
+    /// at the edge lays its thickness up to the edge.
     pub fn work(&mut self, step: ProductionStep, area: Option<Area>, setting: PassSetting, mask: Option<&SprayMask>) -> Result<WorkOutcome> {
         let process = self.scenario.process.clone();
         self.work_with(step, area, setting, mask, &process)
@@ -461,6 +499,10 @@ impl Cell {
         process: &ProcessSpec,
     ) -> Result<WorkOutcome> {
         let tool = Self::tool(step);
+        // None past the edge for the line tools, whose rasters end at it.
+        let (panel, overspray) = (self.panel_area(), self.overspray_m(step, setting));
+        let area = area.map(|a| a.past_edges(&panel, overspray));
+        let mask = mask.map(|m| m.past_edges(&panel, overspray));
         let Planned { path, trajectory, min_clearance_m } = self.plan_work(self.joints, step, area, setting)?;
         let mut outcome = WorkOutcome {
             duration_s: trajectory.duration_s(),
@@ -479,7 +521,7 @@ impl Cell {
                     let layer = if step == ProductionStep::I { Layer::Gfrc } else { Layer::Concrete };
                     let mut nozzle = process.spray.nozzle.clone();
                     nozzle.flux_kg_per_s *= self.scenario.faults.pump_flow_factor;
-                    let runs = match mask {
+                    let runs = match &mask {
                         Some(mask) => mask.runs(poses, path.speed_point_m),
                         None => vec![poses.clone()],
                     };
@@ -578,9 +620,10 @@ impl Cell {
         Ok(())
     }
 
-    /// How far the raster lines reach beyond the panel's side edges: spraying continues
-    /// 1.5 footprint sigmas past the edge (onto the formwork), as shotcrete practice sprays
-    /// past edges, so that the edge of the part gets the full thickness; none for the
+    /// How far the raster reaches beyond the panel's side edges: spraying continues 1.5
+    /// footprint sigmas past the edge (onto the formwork), as shotcrete practice sprays
+    /// past edges, so that the edge of the part gets nearly the full thickness (the outer
+    /// lines lie half a line spacing inside that reach: README, limitations); none for the
     /// line tools.
     fn overspray_m(&self, step: ProductionStep, setting: PassSetting) -> f64 {
         match step {
@@ -934,6 +977,61 @@ mod tests {
         // edges, where the nozzle leans out with the dome's flanks.
         let (vertical_share, square_share) = (vertical.rebound_kg / vertical.sprayed_kg, square.rebound_kg / square.sprayed_kg);
         assert!(square_share < vertical_share - 0.003, "rebound: square {square_share:.4}, vertical {vertical_share:.4}");
+    }
+
+    #[test]
+    fn work_that_reaches_the_panel_edge_goes_on_past_it() {
+        let panel = Area { min_x_m: 0.0, max_x_m: 0.6, min_y_m: -0.2, max_y_m: 0.2 };
+        // Inside the panel: unchanged; past its lower y edge: out to the overspray.
+        let inside = Area { min_x_m: 0.1, max_x_m: 0.2, min_y_m: -0.1, max_y_m: 0.0 };
+        assert_eq!(inside.past_edges(&panel, 0.06), inside);
+        let at_edge = Area { min_y_m: -0.24, ..inside };
+        assert_eq!(at_edge.past_edges(&panel, 0.06), Area { min_y_m: -0.26, ..inside });
+        // A mask of one 10 mm cell, 10 mm inside the corner (0, -0.2), grown by 20 mm: the
+        // gun stays open to 60 mm past the edges beside it and past the corner; a mask
+        // inside the panel stays as it is.
+        let mask = SprayMask::new([[0.01, -0.19]], 0.01, 0.02);
+        let past = mask.past_edges(&panel, 0.06);
+        assert!(mask.cells.is_subset(&past.cells));
+        for (x, y) in [(0.01, -0.26), (-0.06, -0.19), (-0.06, -0.26)] {
+            assert!(!mask.contains(x, y) && past.contains(x, y), "({x}, {y})");
+        }
+        assert!(!past.contains(-0.07, -0.19) && !past.contains(0.01, -0.27) && !past.contains(0.04, -0.25));
+        let inner = SprayMask::new([[0.3, 0.0]], 0.01, 0.02);
+        assert_eq!(inner.past_edges(&panel, 0.06), inner);
+    }
+
+    #[test]
+    fn a_correction_at_the_panel_edge_lays_its_thickness_up_to_the_edge() {
+        // A correction of the quickstart panel's strip 30 mm wide along its lower x edge,
+        // where the raster's lines end, 0.1 m long in the middle, on the corrections' 5 mm
+        // cells grown by half the line spacing as `production::rework` does.
+        let mut cell = Cell::new(&Scenario::quickstart().expect("quickstart")).expect("cell");
+        let panel = cell.panel_area();
+        let setting = cell.default_setting(ProductionStep::I);
+        let margin = 0.5 * setting.line_spacing_m;
+        let y_mid = 0.5 * (panel.min_y_m + panel.max_y_m);
+        let points: Vec<[f64; 2]> = (0..6)
+            .flat_map(|i| (0..20).map(move |j| [panel.min_x_m + 0.0025 + 0.005 * f64::from(i), y_mid - 0.0475 + 0.005 * f64::from(j)]))
+            .collect();
+        let area = Area { min_x_m: panel.min_x_m - margin, max_x_m: panel.min_x_m + 0.03 + margin, min_y_m: y_mid - 0.05 - margin, max_y_m: y_mid + 0.05 + margin };
+        let mask = SprayMask::new(points, 0.005, margin);
+        cell.work(ProductionStep::I, Some(area), setting, Some(&mask)).expect("sprays");
+        // Mean GFRC thickness of a band of columns (mm from the edge) over the strip's middle.
+        let grid = *cell.material.grid();
+        let thickness = cell.material.thickness_m(Layer::Gfrc);
+        let band = |from_mm: usize, to_mm: usize| -> f64 {
+            let (ix0, iy0) = grid.nearest_cell(panel.min_x_m + 0.0005, y_mid - 0.02).expect("on the grid");
+            let cells: Vec<f64> = (iy0..iy0 + 40)
+                .flat_map(|iy| (ix0 + from_mm..ix0 + to_mm).map(move |ix| f64::from(thickness[iy * grid.nx + ix])))
+                .collect();
+            cells.iter().sum::<f64>() / cells.len() as f64
+        };
+        let (edge, inside) = (band(0, 3), band(15, 25));
+        // With the gun open to 60 mm past the edge (1.5 footprint sigmas) the outermost 3 mm
+        // get 1.035 times what lies 15-25 mm in; closed 40 mm past it (the mask's margin,
+        // half the line spacing), as before, they got 0.945 times.
+        assert!(edge > inside, "edge {:.3} mm, inside {:.3} mm", edge * 1e3, inside * 1e3);
     }
 
     #[test]

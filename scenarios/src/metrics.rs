@@ -59,24 +59,51 @@ pub fn thickness_error(fused: &FusedSurface, truth_m: &[f32]) -> ThicknessError 
     }
 }
 
-/// Share of the mould's cells whose true layer thickness (GFRC, or GFRC + concrete) lies
-/// within the tolerance of the design thickness, along the design's thickness direction
-/// (`cosines`: [`sim::design::DesignModel::thickness_cosines`]).
-pub fn fraction_within_tolerance(state: &MaterialState, layers: &[Layer], cosines: &[f32], design_m: f64, low_m: f64, high_m: f64) -> f64 {
+/// Shares of the mould's cells by their true layer thickness against the tolerance band:
+/// within it, below it (too thin) and above it (too thick).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ToleranceShares {
+    /// Within the band.
+    pub within: f64,
+    /// Thinner than the design by more than the lower tolerance.
+    pub too_little: f64,
+    /// Thicker than the design by more than the upper tolerance.
+    pub too_much: f64,
+}
+
+impl ToleranceShares {
+    /// The shares of `deviations_m` (thickness minus design, one per cell of equal area)
+    /// against the band `[low_m, high_m]`; a NaN counts in none of them.
+    pub fn of(deviations_m: impl ExactSizeIterator<Item = f64>, low_m: f64, high_m: f64) -> Self {
+        let n = deviations_m.len().max(1) as f64;
+        let [mut within, mut little, mut much] = [0usize; 3];
+        for d in deviations_m {
+            if d < low_m {
+                little += 1;
+            } else if d > high_m {
+                much += 1;
+            } else if !d.is_nan() {
+                within += 1;
+            }
+        }
+        ToleranceShares { within: within as f64 / n, too_little: little as f64 / n, too_much: much as f64 / n }
+    }
+}
+
+/// The mould's cells by their true layer thickness (GFRC, or GFRC + concrete) against the
+/// tolerance of the design thickness, along the design's thickness direction (`cosines`:
+/// [`sim::design::DesignModel::thickness_cosines`]).
+pub fn tolerance_shares(state: &MaterialState, layers: &[Layer], cosines: &[f32], design_m: f64, low_m: f64, high_m: f64) -> ToleranceShares {
     let per_layer: Vec<&[f32]> = layers.iter().map(|&l| state.thickness_m(l)).collect();
-    let n = state.grid().len();
-    let within = (0..n)
-        .filter(|&i| {
-            let vertical: f64 = per_layer.iter().map(|v| f64::from(v[i])).sum();
-            let d = vertical * f64::from(cosines[i]) - design_m;
-            d >= low_m && d <= high_m
-        })
-        .count();
-    within as f64 / n.max(1) as f64
+    let deviations = (0..state.grid().len()).map(|i| {
+        let vertical: f64 = per_layer.iter().map(|v| f64::from(v[i])).sum();
+        vertical * f64::from(cosines[i]) - design_m
+    });
+    ToleranceShares::of(deviations, low_m, high_m)
 }
 
 /// Design volume of the layers on the mould, m³: the design thickness along the thickness
-/// direction over every cell (`cosines` as for [`fraction_within_tolerance`]), i.e. the
+/// direction over every cell (`cosines` as for [`tolerance_shares`]), i.e. the
 /// vertical `t / cos` times the cell's area.
 pub fn design_volume_m3(state: &MaterialState, cosines: &[f32], thickness_m: f64) -> f64 {
     let area: f64 = cosines.iter().map(|&c| state.grid().cell_area_m2() / f64::from(c)).sum();
@@ -113,5 +140,14 @@ mod tests {
         let (acc, _) = balanced_accuracy(&truth, &predicted).expect("both classes");
         assert!((acc - (2.0 / 3.0 + 1.0) / 2.0).abs() < 1e-12);
         assert!(balanced_accuracy(&[1, 1], &[1, 2]).is_none());
+    }
+
+    #[test]
+    fn tolerance_shares_split_cells_at_the_band_edges() {
+        // Band -2..+4 mm: two cells thin (one just below the edge), three within (both
+        // edges included), one thick, one NaN in none.
+        let deviations = [-0.0025, -0.002_000_1, -0.002, 0.0, 0.004, 0.0041, f64::NAN];
+        let s = ToleranceShares::of(deviations.into_iter(), -0.002, 0.004);
+        assert_eq!(s, ToleranceShares { within: 3.0 / 7.0, too_little: 2.0 / 7.0, too_much: 1.0 / 7.0 });
     }
 }

@@ -719,7 +719,7 @@ fn score(
             station.fuse_uncalibrated(step, data)?.map(|f| metrics::thickness_error(&f, &truth));
         let (layers, design_m) = layers_of(scenario, step);
         let d = &scenario.design;
-        let within = metrics::fraction_within_tolerance(&cell.material, layers, &cell.thickness_cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
+        let shares = metrics::tolerance_shares(&cell.material, layers, &cell.thickness_cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
         let iteration = report.thickness_checks(step).len();
         let name = format!("thickness_{}_{iteration}", step.name());
         if maps_written {
@@ -736,7 +736,9 @@ fn score(
                 gfs_areas_m2: check.areas,
                 error,
                 error_uncalibrated,
-                true_fraction_within_tolerance: within,
+                true_fraction_within_tolerance: shares.within,
+                true_fraction_too_little: shares.too_little,
+                true_fraction_too_much: shares.too_much,
                 outputs: name,
             },
         );

@@ -2,7 +2,8 @@
 //!
 //! Keys (stable; sweeps collect metrics by these paths):
 //! - `thickness.<step>` for steps I and III: `iterations` (thickness checks that asked for
-//!   more material), `fraction_within_tolerance` (true, at the end), `rmse_mm` (GFS versus
+//!   more material), `fraction_within_tolerance`, `fraction_too_little` and
+//!   `fraction_too_much` (true, at the end), `rmse_mm` (GFS versus
 //!   true deviation at the last check), `material_used_over_design`, and every `checks` entry;
 //! - `classification.<step>.<sample set>` for classifiers I, II, IV and the sample sets
 //!   `manual_flat_validation`, `robotic_flat`, `robotic_irregular`: `accuracy_before` and
@@ -56,6 +57,10 @@ pub struct ThicknessCheckReport {
     pub error_uncalibrated: Option<ThicknessError>,
     /// True share of the mould within tolerance at the time of the check.
     pub true_fraction_within_tolerance: f64,
+    /// True share of the mould too thin at the time of the check.
+    pub true_fraction_too_little: f64,
+    /// True share of the mould too thick at the time of the check.
+    pub true_fraction_too_much: f64,
     /// The directory with its maps and cloud.
     pub outputs: String,
 }
@@ -70,6 +75,10 @@ pub struct ThicknessSummary {
     /// on to step IV); each check's
     /// own share is its `true_fraction_within_tolerance`.
     pub fraction_within_tolerance: f64,
+    /// True share of the mould too thin at the end of the run.
+    pub fraction_too_little: f64,
+    /// True share of the mould too thick at the end of the run.
+    pub fraction_too_much: f64,
     /// GFS versus true deviation at the last check, mm.
     pub rmse_mm: f64,
     /// Sprayed material over the design volume of the layer.
@@ -82,7 +91,12 @@ impl ThicknessSummary {
     /// The summary's words for the true share within tolerance: at the end of the run and,
     /// if the step was checked, at its last check.
     fn within_tolerance(&self) -> String {
-        let end = format!("{:.1} % within tolerance at the end of the run", self.fraction_within_tolerance * 100.0);
+        let end = format!(
+            "{:.1} % within tolerance at the end of the run, {:.1} % too thin, {:.1} % too thick",
+            self.fraction_within_tolerance * 100.0,
+            self.fraction_too_little * 100.0,
+            self.fraction_too_much * 100.0
+        );
         match self.checks.last() {
             Some(c) => format!("{end} ({:.1} % at the step's last check; true thickness)", c.true_fraction_within_tolerance * 100.0),
             None => format!("{end} (true thickness)"),
@@ -489,6 +503,8 @@ impl Report {
         let s = self.thickness.entry(step.name().to_owned()).or_insert_with(|| ThicknessSummary {
             iterations: 0,
             fraction_within_tolerance: 0.0,
+            fraction_too_little: 0.0,
+            fraction_too_much: 0.0,
             rmse_mm: f64::NAN,
             material_used_over_design: 0.0,
             checks: Vec::new(),
@@ -599,8 +615,10 @@ impl Report {
             ("III", &[Layer::Gfrc, Layer::Concrete][..], d.gfrc_thickness_m + d.concrete_thickness_m, d.concrete_thickness_m, Layer::Concrete),
         ] {
             let Some(summary) = self.thickness.get_mut(step) else { continue };
-            summary.fraction_within_tolerance =
-                metrics::fraction_within_tolerance(&cell.material, layers, cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
+            let shares = metrics::tolerance_shares(&cell.material, layers, cosines, design_m, d.tolerance_low_m, d.tolerance_high_m);
+            summary.fraction_within_tolerance = shares.within;
+            summary.fraction_too_little = shares.too_little;
+            summary.fraction_too_much = shares.too_much;
             let design_kg = metrics::design_volume_m3(&cell.material, cosines, layer_m) * density(layer);
             let sprayed = self.sprayed_by_step.get(step).copied().unwrap_or(0.0);
             summary.material_used_over_design = sprayed / design_kg;
