@@ -61,7 +61,7 @@ pub fn thickness_error(fused: &FusedSurface, truth_m: &[f32]) -> ThicknessError 
 
 /// Shares of the mould's cells by their true layer thickness against the tolerance band:
 /// within it, below it (too thin) and above it (too thick).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ToleranceShares {
     /// Within the band.
     pub within: f64,
